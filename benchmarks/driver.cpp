@@ -1,0 +1,374 @@
+#include "benchmarks/driver.hpp"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "common/metrics.hpp"
+#include "common/result_io.hpp"
+#include "common/setup.hpp"
+#include "common/sph_passes.hpp"
+#include "common/vtk.hpp"
+
+namespace sph {
+
+namespace {
+
+constexpr size_t max_series_points = 2000;
+
+// Per-step records of a run, turned into the summary, the windows and the series.
+struct StepRow {
+  double t_start = 0, dt = 0;
+  int iterations = 0;
+  double solver_error = 0;
+  bool max_hit = false;
+  double divergence_fraction = -1;
+  PhaseSeconds seconds;
+  bool measured = false;
+  StepMetrics m;
+};
+
+template <int D>
+class Recorder final : public StepObserver<D> {
+ public:
+  explicit Recorder(std::vector<Vec<D>> probes) : m_probes(std::move(probes)) {}
+  void observe(const State<D>& s, const DensityErrors& e) override {
+    m_pending = measure_state(s, m_probes, e);
+    m_has_pending = true;
+  }
+  void add(const StepResult& r, double t_start) {
+    StepRow row;
+    row.t_start = t_start;
+    row.dt = r.dt;
+    row.iterations = r.pressure.iterations;
+    row.solver_error = r.pressure.solver_error;
+    row.max_hit = r.pressure.max_iterations_hit;
+    row.divergence_fraction = r.pressure.divergence_fraction;
+    row.seconds = r.seconds;
+    if (m_has_pending) {
+      row.measured = true;
+      row.m = std::move(m_pending);
+      m_has_pending = false;
+    }
+    rows.push_back(std::move(row));
+  }
+  std::vector<StepRow> rows;
+
+ private:
+  std::vector<Vec<D>> m_probes;
+  StepMetrics m_pending;
+  bool m_has_pending = false;
+};
+
+double safe_div(double a, double b) { return b > 0 ? a / b : 0.0; }
+
+Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
+  PhaseSeconds total;
+  double de_avg = 0, de_max = 0, de_abs = 0, de_signed = 0, de_peak = 0, splash_max = 0, it_sum = 0, err_sum = 0;
+  int it_max = 0, hits = 0;
+  size_t measured = 0;
+  for (auto& r : rows) {
+    total += r.seconds;
+    it_sum += r.iterations;
+    err_sum += r.solver_error;
+    it_max = std::max(it_max, r.iterations);
+    hits += r.max_hit ? 1 : 0;
+    if (!r.measured) continue;
+    ++measured;
+    de_avg += r.m.density.avg;
+    de_max += r.m.density.max;
+    de_abs += r.m.density.abs;
+    de_signed += r.m.density.signed_;
+    de_peak = std::max(de_peak, r.m.density.max);
+    splash_max = std::max(splash_max, r.m.splash_fraction);
+  }
+  const double nm = double(std::max<size_t>(measured, 1));
+  const double steps = double(rows.size());
+  const double solver_wall = total.solver();
+  Json s;
+  s["steps"] = rows.size();
+  s["measured_steps"] = measured;
+  s["sim_time"] = sim_time;
+  s["wall_s"] = wall;
+  s["fps"] = safe_div(steps, solver_wall);
+  s["realtime_factor"] = safe_div(sim_time, solver_wall);
+  s["dt_avg"] = safe_div(sim_time, steps);
+  s["density_error_avg"] = de_avg / nm;
+  s["density_error_max"] = de_max / nm;
+  s["density_error_abs"] = de_abs / nm;
+  s["density_error_signed"] = de_signed / nm;
+  s["density_error_max_peak"] = de_peak;
+  s["iterations_avg"] = safe_div(it_sum, steps);
+  s["iterations_max"] = it_max;
+  s["max_iterations_hit"] = hits;
+  s["solver_error_avg"] = safe_div(err_sum, steps);
+  s["splash_fraction_max"] = splash_max;
+  s["phase_seconds"] = {{"neighbour_search", total.neighbour_search}, {"non_pressure", total.non_pressure},
+                        {"pressure_solve", total.pressure_solve}, {"integrate", total.integrate},
+                        {"measure", total.measure}};
+  return s;
+}
+
+Json windows(const std::vector<StepRow>& rows, double t_end, int samples) {
+  Json out = Json::array();
+  for (int w = 0; w < samples; ++w) {
+    const double a = t_end * w / samples, b = t_end * (w + 1) / samples;
+    double wall = 0, de = 0, dm = 0, it = 0, splash = 0;
+    size_t n = 0, nm = 0;
+    for (auto& r : rows) {
+      const int k = std::min(samples - 1, int(std::floor(r.t_start / t_end * samples)));
+      if (k != w) continue;
+      ++n;
+      wall += r.seconds.solver();
+      it += r.iterations;
+      if (r.measured) {
+        ++nm;
+        de += r.m.density.avg;
+        dm = std::max(dm, r.m.density.max);
+        splash = std::max(splash, r.m.splash_fraction);
+      }
+    }
+    Json j;
+    j["window"] = w + 1;
+    j["t_start"] = a;
+    j["t_end"] = b;
+    j["steps"] = n;
+    j["fps"] = safe_div(double(n), wall);
+    j["density_error_avg"] = nm ? de / double(nm) : 0.0;
+    j["density_error_max"] = dm;
+    j["iterations_avg"] = n ? it / double(n) : 0.0;
+    j["splash_fraction_max"] = splash;
+    out.push_back(j);
+  }
+  return out;
+}
+
+Json series(const std::vector<StepRow>& rows, size_t probes) {
+  std::vector<const StepRow*> m;
+  for (auto& r : rows)
+    if (r.measured) m.push_back(&r);
+  const size_t stride = std::max<size_t>(1, (m.size() + max_series_points - 1) / max_series_points);
+  Json s;
+  const char* keys[] = {"t", "dt", "iterations", "solver_error", "density_error_avg", "density_error_abs",
+                        "density_error_signed", "density_error_max", "splash_fraction", "kinetic_energy",
+                        "potential_energy", "v_max", "step_wall_s"};
+  for (auto k : keys) s[k] = Json::array();
+  s["probe_pressure"] = Json::array();
+  bool has_div = false;
+  for (auto* r : m) has_div |= r->divergence_fraction >= 0;
+  if (has_div) s["divergence_fraction"] = Json::array();
+  for (size_t k = 0; k < m.size(); k += stride) {
+    const StepRow& r = *m[k];
+    s["t"].push_back(r.t_start);
+    s["dt"].push_back(r.dt);
+    s["iterations"].push_back(r.iterations);
+    s["solver_error"].push_back(r.solver_error);
+    s["density_error_avg"].push_back(r.m.density.avg);
+    s["density_error_abs"].push_back(r.m.density.abs);
+    s["density_error_signed"].push_back(r.m.density.signed_);
+    s["density_error_max"].push_back(r.m.density.max);
+    s["splash_fraction"].push_back(r.m.splash_fraction);
+    s["kinetic_energy"].push_back(r.m.kinetic_energy);
+    s["potential_energy"].push_back(r.m.potential_energy);
+    s["v_max"].push_back(r.m.v_max);
+    s["step_wall_s"].push_back(r.seconds.solver());
+    s["probe_pressure"].push_back(r.m.probe_pressure);
+    if (has_div) s["divergence_fraction"].push_back(r.divergence_fraction);
+  }
+  s["stride"] = stride;
+  (void)probes;
+  return s;
+}
+
+TimeStepRule time_rule(const Scenario& sc) {
+  TimeStepRule rule;
+  rule.fixed = sc.fixed_dt.has_value();
+  rule.dt_fixed = Real(sc.fixed_dt.value_or(0));
+  rule.cfl = Real(sc.cfl);
+  rule.dt_max = Real(sc.dt_max);
+  return rule;
+}
+
+template <int D>
+std::unique_ptr<Solver<D>> make_solver(const RunSpec& spec, const State<D>& s) {
+  const SolverInfo* info = builtin_registry().find(spec.solver);
+  SPH_CHECK(info, "solver resolved but not registered");
+  if constexpr (D == 2) return info->make2(spec.parameters, s, spec.scenario);
+  else return info->make3(spec.parameters, s, spec.scenario);
+}
+
+Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, long long boundary, double dx,
+               double mass, Index proto) {
+  const Scenario& sc = spec.scenario;
+  Json r;
+  r["scenario"] = {{"name", sc.name}, {"file", sc.file}, {"description", sc.description}};
+  r["solver"] = spec.solver;
+  r["parameters"] = solver_params;
+  r["dimension"] = sc.dimension;
+  r["spacing"] = dx;
+  r["support_radius"] = 2 * dx;
+  r["particle_mass"] = mass;
+  r["prototype_neighbours"] = proto;
+  r["fluid_particles"] = fluid;
+  r["boundary_particles"] = boundary;
+  r["seed"] = sc.seed;
+  r["jitter"] = sc.jitter;
+  r["physics"] = {{"rest_density", sc.rest_density}, {"gravity", sc.gravity}, {"viscosity", sc.viscosity},
+                  {"kernel", kernel_name(sc.kernel)}};
+  Json t = {{"end", sc.t_end}, {"cfl", sc.cfl}, {"dt_max", sc.dt_max}};
+  t["dt"] = sc.fixed_dt ? Json(*sc.fixed_dt) : Json("cfl");
+  r["time"] = t;
+  r["measure"] = {{"samples", sc.samples}, {"every", sc.every}, {"probes", sc.probes}, {"snapshots", sc.snapshots}};
+  return r;
+}
+
+std::string snapshot_path(const std::string& out, double t) {
+  std::string base = out;
+  if (base.size() > 5 && base.substr(base.size() - 5) == ".json") base.resize(base.size() - 5);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "t%09.5f.vtk", t);
+  return base + ".snapshots/" + buf;
+}
+
+class Progress {
+ public:
+  explicit Progress(const RunSpec& spec) : m_on(spec.progress), m_label(spec.progress_label), m_tty(::isatty(2)) {}
+  void update(double t, double t_end, long long steps, double solver_wall, double elapsed, bool force = false) {
+    if (!m_on) return;
+    const double interval = m_tty ? 0.25 : 10.0;
+    if (!force && elapsed - m_last < interval) return;
+    m_last = elapsed;
+    const double left = t > 0 ? elapsed * (t_end - t) / t : 0;
+    std::fprintf(stderr, "%s%s t = %.3f / %.3f s, step %lld, %.1f fps, %.0f s left%s", m_tty ? "\r\033[K" : "",
+                 m_label.c_str(), t, t_end, steps, solver_wall > 0 ? steps / solver_wall : 0.0, left, m_tty ? "" : "\n");
+    std::fflush(stderr);
+  }
+  void done() {
+    if (m_on && m_tty) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool m_on;
+  std::string m_label;
+  bool m_tty;
+  double m_last = -1e9;
+};
+
+template <int D>
+Json run_dim(const RunSpec& spec) {
+  const Scenario& sc = spec.scenario;
+  set_threads(spec.threads);
+  Json result;
+  result["schema"] = result_schema;
+  result["context"] = run_context(spec.threads);
+  State<D> s = build_state<D>(sc);
+  auto solver = make_solver<D>(spec, s);
+  result["run"] = run_block(spec, solver->parameters(), s.fluid.size(), s.boundary.size(), s.dx, s.mass,
+                            s.prototype_neighbours);
+  std::vector<Vec<D>> probes;
+  for (auto& p : sc.probes) probes.push_back(to_vec<D>(p));
+  Recorder<D> rec(probes);
+  const TimeStepRule rule = time_rule(sc);
+  Progress progress(spec);
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  std::string status = "ok", reason;
+  double failed_at = 0;
+  size_t next_snapshot = 0;
+  std::vector<double> snaps = sc.snapshots;
+  std::sort(snaps.begin(), snaps.end());
+  Json snapshot_files = Json::array();
+  double solver_wall = 0;
+  auto write_snapshots = [&](bool final) {
+    while (next_snapshot < snaps.size() && (s.t >= snaps[next_snapshot] - 1e-12 || final)) {
+      if (final && s.t < snaps[next_snapshot] - 1e-12) break;
+      if (!spec.out.empty()) {
+        const std::string path = snapshot_path(spec.out, snaps[next_snapshot]);
+        write_file_atomic(path, vtk_snapshot(s));
+        snapshot_files.push_back({{"time", snaps[next_snapshot]}, {"sim_time", s.t}, {"file", std::filesystem::path(path).lexically_relative(std::filesystem::path(spec.out).parent_path()).string()}});
+      }
+      ++next_snapshot;
+    }
+  };
+  write_snapshots(false);
+  while (s.t < sc.t_end - 1e-12) {
+    const double t_start = s.t;
+    const bool measured = s.step % sc.every == 0;
+    const StepResult r = solver->step(s, rule, measured ? &rec : nullptr);
+    if (r.diverged) {
+      status = "diverged";
+      reason = r.reason;
+      failed_at = t_start;
+      break;
+    }
+    rec.add(r, t_start);
+    solver_wall += r.seconds.solver();
+    write_snapshots(false);
+    progress.update(s.t, sc.t_end, s.step, solver_wall, std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  progress.update(s.t, sc.t_end, s.step, solver_wall, wall, true);
+  progress.done();
+  result["status"] = status;
+  if (status != "ok") {
+    result["reason"] = reason;
+    result["failed_at"] = failed_at;
+  }
+  result["summary"] = summarise(rec.rows, s.t, wall);
+  result["samples"] = windows(rec.rows, sc.t_end, sc.samples);
+  result["series"] = series(rec.rows, probes.size());
+  result["snapshots"] = snapshot_files;
+  return result;
+}
+
+template <int D>
+Json describe_dim(const RunSpec& spec) {
+  const Scenario& sc = spec.scenario;
+  State<D> s = build_state<D>(sc);
+  auto solver = make_solver<D>(spec, s);
+  Json d = run_block(spec, solver->parameters(), s.fluid.size(), s.boundary.size(), s.dx, s.mass, s.prototype_neighbours);
+  const TimeStepRule rule = time_rule(sc);
+  const Real dt0 = solver->choose_dt(s, rule);
+  d["initial_dt"] = dt0;
+  d["estimated_steps_at_initial_dt"] = (long long)std::ceil(sc.t_end / dt0);
+  d["initial_density_error_max"] = [&] {
+    compute_density(s, s.fluid.x.data(), s.fluid.rho.data());
+    return density_errors(s).max;
+  }();
+  return d;
+}
+
+}  // namespace
+
+void set_threads(int threads) {
+  if (threads < 1 || threads > 1024) throw InputError("--threads", "", "expected an integer in [1, 1024], got " + std::to_string(threads));
+  omp_set_dynamic(0);
+  omp_set_num_threads(threads);
+}
+
+RunSpec prepare_run(Scenario sc, const std::string& requested_solver, int threads) {
+  const Registry& reg = builtin_registry();
+  RunSpec spec;
+  spec.solver = choose_solver(sc, reg, requested_solver);
+  for (auto it = sc.solver_block.begin(); it != sc.solver_block.end(); ++it) resolve_parameters(sc, *reg.find(it.key()));
+  spec.parameters = resolve_parameters(sc, *reg.find(spec.solver));
+  if (threads < 1 || threads > 1024) throw InputError("--threads", "", "expected an integer in [1, 1024], got " + std::to_string(threads));
+  spec.threads = threads;
+  spec.scenario = std::move(sc);
+  return spec;
+}
+
+Json run_simulation(const RunSpec& spec) {
+  return spec.scenario.dimension == 2 ? run_dim<2>(spec) : run_dim<3>(spec);
+}
+
+Json describe_run(const RunSpec& spec) {
+  return spec.scenario.dimension == 2 ? describe_dim<2>(spec) : describe_dim<3>(spec);
+}
+
+}  // namespace sph

@@ -1,0 +1,38 @@
+#pragma once
+// Running one scenario with one solver to a result document (sphbench.result/1), shared by
+// `sphbench run`, `sphbench check` and the tests. Everything that can be wrong with the input
+// is checked by prepare() before anything runs or is written.
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/scenario.hpp"
+#include "solvers/registry.hpp"
+
+namespace sph {
+
+struct RunSpec {
+  Scenario scenario;
+  std::string solver;  // resolved name
+  Json parameters;     // resolved from the scenario (defaults filled)
+  int threads = 1;
+  std::string out;            // result file ("" : none)
+  bool progress = false;      // progress line on standard error
+  std::string progress_label; // prefix of the progress line
+};
+
+// Chooses the solver, resolves its parameters and checks every solver block. Throws InputError.
+RunSpec prepare_run(Scenario sc, const std::string& requested_solver, int threads);
+
+// Runs and returns the result. Snapshots (measure.snapshots) are written beside `out` as
+// <out without .json>.snapshots/t<time>.vtk. Divergence is a result, not an exception.
+Json run_simulation(const RunSpec& spec);
+
+// What the scenario resolves to (spacing, counts, mass, dt, solver parameters), without running.
+Json describe_run(const RunSpec& spec);
+
+// Sets OpenMP's thread count; throws InputError for a count outside [1, 1024].
+void set_threads(int threads);
+
+}  // namespace sph

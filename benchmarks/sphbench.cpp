@@ -1,0 +1,167 @@
+// sphbench: runs SPH pressure solvers on scenario files and writes versioned JSON results.
+//   sphbench run SCENARIO [--solver S] [--set key=value]... [--threads T] [--out FILE]
+//   sphbench list
+//   sphbench check FILE [--solver S] [--set key=value]...
+// Bad input: one line on standard error, exit status 2, nothing written.
+#include <omp.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "benchmarks/driver.hpp"
+#include "common/result_io.hpp"
+
+#ifndef SPHBENCH_SOURCE_DIR
+#define SPHBENCH_SOURCE_DIR "."
+#endif
+
+namespace fs = std::filesystem;
+using namespace sph;
+
+namespace {
+
+std::string default_out(const RunSpec& spec) {
+  return "results/runs/" + spec.scenario.name + "-" + spec.solver + ".json";
+}
+
+int cmd_run(const std::string& file, const std::string& solver, const std::vector<std::string>& sets, int threads,
+            std::string out, bool quiet) {
+  Scenario sc = load_scenario(file, sets);
+  RunSpec spec = prepare_run(std::move(sc), solver, threads);
+  spec.out = out.empty() ? default_out(spec) : out;
+  check_writable(spec.out, "--out");
+  spec.progress = !quiet;
+  spec.progress_label = spec.scenario.name + " [" + spec.solver + "]";
+  const Json result = run_simulation(spec);
+  write_json_atomic(spec.out, result);
+  const Json& sum = result["summary"];
+  std::printf("%s %s: status %s, %lld steps, sim_time %.4g s, %.1f fps, density_error_avg %.5f, iterations_avg %.2f\n",
+              spec.scenario.name.c_str(), spec.solver.c_str(), result["status"].get<std::string>().c_str(),
+              sum["steps"].get<long long>(), sum["sim_time"].get<double>(), sum["fps"].get<double>(),
+              sum["density_error_avg"].get<double>(), sum["iterations_avg"].get<double>());
+  if (result["status"] != "ok")
+    std::printf("  reason: %s (at t = %.4g s)\n", result["reason"].get<std::string>().c_str(), result["failed_at"].get<double>());
+  std::printf("result: %s\n", spec.out.c_str());
+  return 0;
+}
+
+int cmd_list() {
+  std::printf("solvers:\n");
+  for (auto& s : builtin_registry().all()) {
+    std::printf("  %s: %s\n", s.name.c_str(), s.description.c_str());
+    for (auto& p : s.params) {
+      std::string def = p.default_value.is_null() ? "auto" : p.default_value.dump();
+      std::string choices;
+      for (auto& c : p.choices) choices += (choices.empty() ? " (" : " | ") + c;
+      if (!choices.empty()) choices += ")";
+      std::printf("    %-20s default %-10s %s%s\n", p.name.c_str(), def.c_str(), p.doc.c_str(), choices.c_str());
+    }
+  }
+  std::printf("bundled scenarios (%s/scenarios):\n", SPHBENCH_SOURCE_DIR);
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (auto& e : fs::directory_iterator(fs::path(SPHBENCH_SOURCE_DIR) / "scenarios", ec))
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  for (auto& f : files) {
+    try {
+      Scenario sc = load_scenario(f.string());
+      std::printf("  %-28s %dD  %s\n", f.filename().c_str(), sc.dimension, sc.description.c_str());
+    } catch (const InputError& e) {
+      std::printf("  %-28s (invalid: %s)\n", f.filename().c_str(), e.what());
+    }
+  }
+  return 0;
+}
+
+int cmd_check(const std::string& file, const std::string& solver, const std::vector<std::string>& sets) {
+  const Json doc = load_json_file(file);
+  const std::string schema = doc.is_object() && doc.contains("schema") && doc["schema"].is_string() ? doc["schema"].get<std::string>() : "";
+  if (schema.rfind("sphbench.scenario/", 0) != 0)
+    throw InputError(file, "/schema", std::string("expected \"") + scenario_schema + "\" (a scenario file), got " +
+                                          (doc.is_object() && doc.contains("schema") ? describe(doc["schema"]) : std::string("none")));
+  Scenario sc = load_scenario(file, sets);
+  std::vector<std::string> solvers;
+  if (!solver.empty()) solvers = {solver};
+  else
+    for (auto& s : builtin_registry().all()) solvers.push_back(s.name);
+  Json out;
+  out["file"] = file;
+  out["name"] = sc.name;
+  out["dimension"] = sc.dimension;
+  Json per = Json::object();
+  for (auto& name : solvers) {
+    RunSpec spec = prepare_run(sc, name, omp_get_max_threads());
+    per[name] = describe_run(spec);
+  }
+  out["solvers"] = per;
+  const Json& first = per.begin().value();
+  std::printf("%s: valid %s, %dD\n", file.c_str(), scenario_schema, sc.dimension);
+  std::printf("  spacing %.6g m, support radius %.6g m, particle mass %.6g kg\n", first["spacing"].get<double>(),
+              first["support_radius"].get<double>(), first["particle_mass"].get<double>());
+  std::printf("  fluid particles %lld, boundary particles %lld, end time %.4g s\n", first["fluid_particles"].get<long long>(),
+              first["boundary_particles"].get<long long>(), sc.t_end);
+  for (auto it = per.begin(); it != per.end(); ++it)
+    std::printf("  %s: initial dt %.4g s (~%lld steps at that dt), parameters %s\n", it.key().c_str(),
+                it.value()["initial_dt"].get<double>(), it.value()["estimated_steps_at_initial_dt"].get<long long>(),
+                it.value()["parameters"].dump().c_str());
+  std::printf("resolved: %s\n", out.dump().c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sphbench: a research harness for SPH pressure solvers (WCSPH, PCISPH, improved-splash PCISPH).\n"
+               "Runs scenario files and writes versioned JSON results (sphbench.result/1)."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("sphbench ") + "0.1.0");
+
+  std::string file, solver, out;
+  std::vector<std::string> sets;
+  int threads = omp_get_max_threads();
+  bool quiet = false;
+
+  auto* run = app.add_subcommand("run", "Run one scenario with one solver and write its result JSON");
+  run->add_option("SCENARIO", file, "scenario file (sphbench.scenario/1)")->required();
+  run->add_option("--solver", solver, "solver name (default: the first in the scenario's solver block, else wcsph); see `sphbench list`");
+  run->add_option("--set", sets, "override a scenario value by dotted path, e.g. --set time.end=0.5 --set solver.wcsph.c=40 "
+                                 "(value parsed as JSON, else a string; repeatable)");
+  run->add_option("--threads", threads, "OpenMP threads (default: all hardware threads)");
+  run->add_option("--out", out, "result file (default results/runs/<scenario>-<solver>.json)");
+  run->add_flag("--quiet", quiet, "no progress line on standard error");
+
+  auto* list = app.add_subcommand("list", "List solvers with their parameters and defaults, and the bundled scenarios");
+
+  auto* check = app.add_subcommand("check", "Validate a scenario file and print what it resolves to (spacing, counts, dt)");
+  check->add_option("FILE", file, "scenario file")->required();
+  check->add_option("--solver", solver, "describe only this solver (default: every registered solver)");
+  check->add_option("--set", sets, "override a scenario value by dotted path, as for run");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "sphbench: %s (see sphbench --help)\n", e.what());
+    return 2;
+  }
+  try {
+    if (*run) return cmd_run(file, solver, sets, threads, out, quiet);
+    if (*list) return cmd_list();
+    if (*check) return cmd_check(file, solver, sets);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "sphbench: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sphbench: internal error: %s\n", e.what());
+    return 3;
+  }
+  return 0;
+}

@@ -1,0 +1,75 @@
+#pragma once
+// SPH smoothing kernels with compact support radius h (W = 0 for r >= h), 2D and 3D.
+// A Kernel is a small value type: no static radius, no singleton.
+// Units: r and h in metres; W in 1/m^D; gradW in 1/m^(D+1).
+// References: Monaghan 2005 (cubic spline, written with support h);
+//             Wendland 1995, Dehnen & Aly 2012 (Wendland C2 normalisations).
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "common/types.hpp"
+
+namespace sph {
+
+enum class KernelType { cubic_spline, wendland_c2 };
+
+KernelType parse_kernel_type(const std::string& name);  // throws std::invalid_argument
+const char* kernel_name(KernelType t);
+
+template <int D>
+struct Kernel {
+  static_assert(D == 2 || D == 3);
+  KernelType type = KernelType::cubic_spline;
+  Real h = 1;
+  Real inv_h = 1;
+  Real sigma = 0;  // normalisation
+
+  Kernel() = default;
+  Kernel(KernelType t, Real support) : type(t), h(support), inv_h(Real(1) / support) {
+    const double pi = std::numbers::pi;
+    const double hd = D == 2 ? double(h) * h : double(h) * h * h;
+    if (type == KernelType::cubic_spline)
+      sigma = Real((D == 2 ? 40.0 / (7.0 * pi) : 8.0 / pi) / hd);
+    else
+      sigma = Real((D == 2 ? 7.0 / pi : 21.0 / (2.0 * pi)) / hd);
+  }
+
+  // W(r), r >= 0.
+  Real W(Real r) const {
+    const Real q = r * inv_h;
+    if (q >= Real(1)) return 0;
+    if (type == KernelType::cubic_spline) {
+      if (q <= Real(0.5)) return sigma * (Real(6) * q * q * (q - Real(1)) + Real(1));
+      const Real s = Real(1) - q;
+      return sigma * Real(2) * s * s * s;
+    }
+    const Real s = Real(1) - q;
+    const Real s2 = s * s;
+    return sigma * s2 * s2 * (Real(1) + Real(4) * q);
+  }
+
+  // dW/dr divided by r (so that gradW = xij * dW_over_r(r)); finite at r = 0.
+  Real dW_over_r(Real r) const {
+    const Real q = r * inv_h;
+    if (q >= Real(1)) return 0;
+    if (type == KernelType::cubic_spline) {
+      if (q <= Real(0.5)) return sigma * inv_h * inv_h * (Real(18) * q - Real(12));  // d/dq(6q^3-6q^2)/q
+      if (r <= Real(0)) return 0;
+      const Real s = Real(1) - q;
+      return -sigma * Real(6) * s * s * inv_h / r;
+    }
+    const Real s = Real(1) - q;
+    return -sigma * Real(20) * s * s * s * inv_h * inv_h;  // d/dq[(1-q)^4(1+4q)] = -20q(1-q)^3
+  }
+
+  // Gradient with respect to x_i of W(|xij|), xij = x_i - x_j.
+  Vec<D> gradW(const Vec<D>& xij, Real r) const {
+    if (r <= Real(0)) return Vec<D>::Zero();
+    return xij * dW_over_r(r);
+  }
+
+  Real W0() const { return W(0); }
+};
+
+}  // namespace sph

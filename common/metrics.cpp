@@ -1,0 +1,107 @@
+#include "common/metrics.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "common/parallel.hpp"
+#include "common/sph_passes.hpp"
+
+namespace sph {
+
+template <int D>
+DensityErrors density_errors(const State<D>& s) {
+  const Index n = s.fluid.size();
+  DensityErrors e;
+  if (n == 0) return e;
+  const Real rho0 = s.rho0;
+  const Real* rho = s.fluid.rho.data();
+  e.avg = deterministic_sum(n, [&](Index i) { return compression_error(rho[i], rho0); }) / n;
+  e.abs = deterministic_sum(n, [&](Index i) { return std::abs(rho[i] - rho0) / rho0; }) / n;
+  e.signed_ = deterministic_sum(n, [&](Index i) { return (rho[i] - rho0) / rho0; }) / n;
+  e.max = parallel_max(n, [&](Index i) { return compression_error(rho[i], rho0); });
+  return e;
+}
+
+template <int D>
+double splash_fraction(const State<D>& s) {
+  const Index n = s.fluid.size();
+  if (n == 0) return 0;
+  const double limit = 0.25 * s.prototype_neighbours;
+  return deterministic_sum(n, [&](Index i) { return double(s.ff.count(i) + s.fb.count(i)) < limit ? 1.0 : 0.0; }) / n;
+}
+
+template <int D>
+double kinetic_energy(const State<D>& s) {
+  return 0.5 * s.mass * deterministic_sum(s.fluid.size(), [&](Index i) { return s.fluid.v[i].squaredNorm(); });
+}
+
+template <int D>
+double potential_energy(const State<D>& s) {
+  return -double(s.mass) * deterministic_sum(s.fluid.size(), [&](Index i) { return s.gravity.dot(s.fluid.x[i]); });
+}
+
+template <int D>
+double probe_pressure(const State<D>& s, const Vec<D>& x) {
+  double num = 0, den = 0;
+  s.fluid_grid().for_each_near(x, [&](Index j) {
+    const Real w = s.mass / s.fluid.rho[j] * s.kernel.W((x - s.fluid.x[j]).norm());
+    num += double(w) * s.fluid.p[j];
+    den += double(w);
+  });
+  // Sum order is the grid's cell order: deterministic.
+  return den > 0 ? num / den : 0.0;
+}
+
+template <int D>
+std::string position_divergence(const State<D>& s) {
+  const Index n = s.fluid.size();
+  const Real limit = s.h;
+  const double bad = parallel_max(n, [&](Index i) {
+    const Vec<D>& x = s.fluid.x[i];
+    const Vec<D>& v = s.fluid.v[i];
+    if (!x.allFinite() || !v.allFinite()) return 2.0;
+    return s.container.outside_by(x) > limit ? 1.0 : 0.0;
+  });
+  if (bad >= 2.0) return "non-finite position or velocity";
+  if (bad >= 1.0) return "a particle left the container by more than h";
+  return "";
+}
+
+template <int D>
+std::string density_divergence(const State<D>& s, const DensityErrors& e) {
+  if (!std::isfinite(e.avg) || !std::isfinite(e.abs)) return "non-finite density";
+  if (e.max > 1.0) {
+    std::ostringstream m;
+    m << "density error " << e.max << " above 1";
+    return m.str();
+  }
+  (void)s;
+  return "";
+}
+
+template <int D>
+StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, const DensityErrors& e) {
+  StepMetrics m;
+  m.density = e;
+  m.splash_fraction = splash_fraction(s);
+  m.kinetic_energy = kinetic_energy(s);
+  m.potential_energy = potential_energy(s);
+  m.v_max = max_speed(s);
+  for (auto& p : probes) m.probe_pressure.push_back(probe_pressure(s, p));
+  return m;
+}
+
+#define SPH_INSTANTIATE(D)                                                                     \
+  template DensityErrors density_errors<D>(const State<D>&);                                   \
+  template double splash_fraction<D>(const State<D>&);                                         \
+  template double kinetic_energy<D>(const State<D>&);                                          \
+  template double potential_energy<D>(const State<D>&);                                        \
+  template double probe_pressure<D>(const State<D>&, const Vec<D>&);                           \
+  template std::string position_divergence<D>(const State<D>&);                                \
+  template std::string density_divergence<D>(const State<D>&, const DensityErrors&);           \
+  template StepMetrics measure_state<D>(const State<D>&, const std::vector<Vec<D>>&, const DensityErrors&);
+SPH_INSTANTIATE(2)
+SPH_INSTANTIATE(3)
+#undef SPH_INSTANTIATE
+
+}  // namespace sph

@@ -1,0 +1,58 @@
+#pragma once
+// Metrics shared by every solver (DESIGN section 5), measured from the state after the
+// neighbour search and the shared density pass, before the solver runs.
+// Density errors are relative to rho0; energies in J; probe pressures in Pa.
+#include <string>
+#include <vector>
+
+#include "common/state.hpp"
+
+namespace sph {
+
+// Compression-only density error of one particle (the PCISPH convention).
+inline Real compression_error(Real rho, Real rho0) { return std::max(rho - rho0, Real(0)) / rho0; }
+
+struct DensityErrors {
+  double avg = 0;     // mean of max(rho - rho0, 0) / rho0
+  double abs = 0;     // mean of |rho - rho0| / rho0
+  double signed_ = 0; // mean of (rho - rho0) / rho0 (SPlisHSPlasH's)
+  double max = 0;     // largest compression
+};
+
+template <int D>
+DensityErrors density_errors(const State<D>& s);
+
+// Fraction of fluid particles whose neighbour count (fluid and boundary) is below a quarter of
+// the prototype's.
+template <int D>
+double splash_fraction(const State<D>& s);
+
+template <int D>
+double kinetic_energy(const State<D>& s);
+// Potential energy -m g.x summed over the fluid (zero at the origin).
+template <int D>
+double potential_energy(const State<D>& s);
+
+// Shepard-normalised SPH interpolation of the fluid pressure at x: 0 where no fluid is near.
+template <int D>
+double probe_pressure(const State<D>& s, const Vec<D>& x);
+
+// Divergence tests. Empty string when fine, the reason otherwise.
+template <int D>
+std::string position_divergence(const State<D>& s);  // non-finite, or outside by more than h
+template <int D>
+std::string density_divergence(const State<D>& s, const DensityErrors& e);  // non-finite, error > 1
+
+struct StepMetrics {
+  DensityErrors density;
+  double splash_fraction = 0;
+  double kinetic_energy = 0;
+  double potential_energy = 0;
+  double v_max = 0;
+  std::vector<double> probe_pressure;
+};
+
+template <int D>
+StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, const DensityErrors& e);
+
+}  // namespace sph

@@ -1,0 +1,114 @@
+#pragma once
+// Fixed-radius neighbour search. Two implementations behind one interface:
+//  - GridSearch: uniform grid of cell size >= radius, points counting-sorted by cell, queries
+//    over the 3^D surrounding cells, compressed-row output built in parallel without atomics;
+//  - BruteForceSearch: O(n * nq), the oracle for tests.
+// A pair is a neighbour when |q - p|^2 <= radius^2, evaluated in Real the same way by both.
+// Within a row the order is fixed by the algorithm (never by the thread count).
+#include <span>
+#include <vector>
+
+#include "common/types.hpp"
+
+namespace sph {
+
+// Compressed rows: neighbours of query i are indices[offsets[i] .. offsets[i+1]).
+struct NeighbourList {
+  std::vector<Index> offsets{0};
+  std::vector<Index> indices;
+  Index rows() const { return Index(offsets.size()) - 1; }
+  Index count(Index i) const { return offsets[i + 1] - offsets[i]; }
+  std::span<const Index> row(Index i) const {
+    return {indices.data() + offsets[i], size_t(offsets[i + 1] - offsets[i])};
+  }
+  size_t total() const { return indices.size(); }
+};
+
+template <int D>
+class NeighbourSearch {
+ public:
+  virtual ~NeighbourSearch() = default;
+  // Indexes the point set (the pointer must stay valid until the next build).
+  virtual void build(const Vec<D>* points, Index n) = 0;
+  // Neighbours among the indexed points of each query point; with exclude_self, the query set is
+  // the indexed set and point i is not its own neighbour.
+  virtual void query(const Vec<D>* queries, Index nq, bool exclude_self, NeighbourList& out) const = 0;
+  Real radius() const { return m_radius; }
+
+ protected:
+  explicit NeighbourSearch(Real radius) : m_radius(radius) {}
+  Real m_radius;
+};
+
+template <int D>
+class GridSearch final : public NeighbourSearch<D> {
+ public:
+  explicit GridSearch(Real radius) : NeighbourSearch<D>(radius) {}
+  void build(const Vec<D>* points, Index n) override;
+  void query(const Vec<D>* queries, Index nq, bool exclude_self, NeighbourList& out) const override;
+
+  // Indexed points in cell order (a permutation of [0, n)): sorting particle arrays by it puts
+  // neighbours near in memory. After the caller has permuted its arrays this way (so that the
+  // indexed points are now in cell order), adopt_cell_order() keeps the grid valid without a rebuild.
+  const std::vector<Index>& cell_order() const { return m_sorted; }
+  void adopt_cell_order(const Vec<D>* permuted_points);
+
+  // Calls f(j) for every indexed point within the radius of q.
+  template <class F>
+  void for_each_near(const Vec<D>& q, F&& f) const;
+
+ private:
+  using Cell = Eigen::Matrix<long long, D, 1>;
+  Cell cell_of(const Vec<D>& p) const;
+  long long linear(const Cell& c) const;
+
+  const Vec<D>* m_points = nullptr;
+  Index m_n = 0;
+  Eigen::Matrix<double, D, 1> m_lo = Eigen::Matrix<double, D, 1>::Zero();
+  double m_cell = 1;
+  Cell m_dims = Cell::Ones();
+  std::vector<Index> m_cell_start;  // size cells + 1
+  std::vector<Index> m_sorted;      // point indices in cell order
+};
+
+template <int D>
+class BruteForceSearch final : public NeighbourSearch<D> {
+ public:
+  explicit BruteForceSearch(Real radius) : NeighbourSearch<D>(radius) {}
+  void build(const Vec<D>* points, Index n) override { m_points = points, m_n = n; }
+  void query(const Vec<D>* queries, Index nq, bool exclude_self, NeighbourList& out) const override;
+
+ private:
+  const Vec<D>* m_points = nullptr;
+  Index m_n = 0;
+};
+
+template <int D>
+template <class F>
+void GridSearch<D>::for_each_near(const Vec<D>& q, F&& f) const {
+  if (m_n == 0) return;
+  const Real r2 = this->m_radius * this->m_radius;
+  const Cell c = cell_of(q);
+  Cell lo, hi;
+  for (int d = 0; d < D; ++d) {
+    lo[d] = std::max<long long>(c[d] - 1, 0);
+    hi[d] = std::min<long long>(c[d] + 1, m_dims[d] - 1);
+    if (lo[d] > hi[d]) return;
+  }
+  Cell k = lo;
+  while (true) {
+    const long long cell = linear(k);
+    for (Index s = m_cell_start[cell]; s < m_cell_start[cell + 1]; ++s) {
+      const Index j = m_sorted[s];
+      if ((q - m_points[j]).squaredNorm() <= r2) f(j);
+    }
+    int d = 0;
+    for (; d < D; ++d) {
+      if (++k[d] <= hi[d]) break;
+      k[d] = lo[d];
+    }
+    if (d == D) break;
+  }
+}
+
+}  // namespace sph

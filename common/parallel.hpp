@@ -1,0 +1,46 @@
+#pragma once
+// Parallel loops with results independent of the thread count: every particle writes only its
+// own slot, and reductions sum fixed-size blocks in a fixed order.
+#include <algorithm>
+#include <vector>
+
+#include "common/types.hpp"
+
+namespace sph {
+
+// Calls f(i) for i in [0, n), in parallel (OpenMP, static schedule).
+template <class F>
+inline void parallel_for(Index n, F&& f) {
+#pragma omp parallel for schedule(static)
+  for (Index i = 0; i < n; ++i) f(i);
+}
+
+inline constexpr Index reduction_block = 1024;
+
+// Sum of value(i) over [0, n) in double, deterministic for any thread count.
+template <class F>
+inline double deterministic_sum(Index n, F&& value) {
+  const Index blocks = (n + reduction_block - 1) / reduction_block;
+  std::vector<double> partial(static_cast<size_t>(blocks), 0.0);
+#pragma omp parallel for schedule(static)
+  for (Index b = 0; b < blocks; ++b) {
+    double s = 0;
+    const Index end = std::min(n, (b + 1) * reduction_block);
+    for (Index i = b * reduction_block; i < end; ++i) s += double(value(i));
+    partial[b] = s;
+  }
+  double s = 0;
+  for (double p : partial) s += p;
+  return s;
+}
+
+// Maximum of value(i) over [0, n) (order-independent), or lowest if n == 0.
+template <class F>
+inline double parallel_max(Index n, F&& value, double lowest = 0.0) {
+  double m = lowest;
+#pragma omp parallel for schedule(static) reduction(max : m)
+  for (Index i = 0; i < n; ++i) m = std::max(m, double(value(i)));
+  return m;
+}
+
+}  // namespace sph

@@ -1,0 +1,219 @@
+#include "common/scenario.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace sph {
+
+namespace {
+
+constexpr double inf = std::numeric_limits<double>::infinity();
+
+BoxSpec read_box(const JsonReader::Object& o, int dim, bool with_velocity) {
+  BoxSpec b;
+  b.min = o.vector("min", dim);
+  b.max = o.vector("max", dim);
+  for (int d = 0; d < dim; ++d)
+    if (!(b.min[d] < b.max[d]))
+      o.fail("max", "expected max > min on every axis, got min[" + std::to_string(d) + "] = " +
+                        std::to_string(b.min[d]) + " >= max[" + std::to_string(d) + "] = " + std::to_string(b.max[d]));
+  if (with_velocity) b.velocity = o.has("velocity") ? o.vector("velocity", dim) : std::vector<double>(size_t(dim), 0.0);
+  return b;
+}
+
+bool inside(const BoxSpec& inner, const BoxSpec& outer) {
+  for (size_t d = 0; d < inner.min.size(); ++d)
+    if (inner.min[d] < outer.min[d] || inner.max[d] > outer.max[d]) return false;
+  return true;
+}
+
+}  // namespace
+
+double Scenario::fluid_volume() const {
+  double v = 0;
+  for (auto& b : fluid) {
+    double s = 1;
+    for (int d = 0; d < dimension; ++d) s *= b.max[d] - b.min[d];
+    v += s;
+  }
+  return v;
+}
+
+long long Scenario::lattice_count(double dx) const {
+  long long total = 0;
+  for (auto& b : fluid) {
+    long long c = 1;
+    for (int d = 0; d < dimension; ++d) c *= lattice_points(b.max[d] - b.min[d], dx);
+    total += c;
+  }
+  return total;
+}
+
+double Scenario::resolved_spacing() const {
+  if (spacing) return *spacing;
+  // Start from (V / N)^(1/D), then take the spacing that fits a whole number of particles on
+  // some box axis and gives the count nearest the target (ties: the larger spacing).
+  const double dx0 = std::pow(fluid_volume() / double(*particles), 1.0 / dimension);
+  double best = dx0;
+  long long best_err = std::llabs(lattice_count(dx0) - *particles);
+  for (auto& b : fluid)
+    for (int d = 0; d < dimension; ++d) {
+      const double size = b.max[d] - b.min[d];
+      const long long k0 = std::max(1LL, (long long)std::floor(size / dx0));
+      for (long long k = std::max(1LL, k0 - 3); k <= k0 + 3; ++k) {
+        const double dx = size / double(k);
+        const long long err = std::llabs(lattice_count(dx) - *particles);
+        if (err < best_err || (err == best_err && dx > best)) best = dx, best_err = err;
+      }
+    }
+  return best;
+}
+
+void set_dotted(Json& doc, const std::string& path, const Json& value, const std::string& origin) {
+  if (path.empty()) throw InputError(origin, "", "expected key=value with a non-empty key");
+  Json* node = &doc;
+  size_t start = 0;
+  std::string pointer;
+  while (true) {
+    const size_t dot = path.find('.', start);
+    const std::string tok = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (tok.empty()) throw InputError(origin, path, "expected a dotted key such as time.end, got an empty component");
+    pointer += "/" + pointer_token(tok);
+    const bool last = dot == std::string::npos;
+    if (node->is_array()) {
+      char* end = nullptr;
+      const long k = std::strtol(tok.c_str(), &end, 10);
+      if (*end != '\0' || k < 0 || size_t(k) >= node->size())
+        throw InputError(origin, pointer, "expected an index into an array of " + std::to_string(node->size()));
+      node = &(*node)[size_t(k)];
+    } else {
+      if (node->is_null()) *node = Json::object();
+      if (!node->is_object()) throw InputError(origin, pointer, "cannot set a key inside a " + std::string(node->type_name()));
+      node = &(*node)[tok];
+    }
+    if (last) break;
+    start = dot + 1;
+  }
+  *node = value;
+  if (path == "particles") doc.erase("spacing");
+  if (path == "spacing") doc.erase("particles");
+}
+
+void apply_override(Json& doc, const std::string& assignment) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == assignment.size())
+    throw InputError("--set", "", "expected key=value (for example time.end=1.5), got '" + assignment + "'");
+  const std::string key = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  Json value;
+  try {
+    value = Json::parse(text);
+  } catch (const Json::parse_error&) {
+    value = text;  // a bare word: a string
+  }
+  set_dotted(doc, key, value, "--set");
+}
+
+Scenario parse_scenario(const Json& doc, const std::string& file) {
+  JsonReader reader(doc, file);
+  auto r = reader.root();
+  Scenario s;
+  s.file = file;
+  s.source = doc;
+  const std::string schema = r.string("schema");
+  if (schema != scenario_schema)
+    r.fail("schema", std::string("expected \"") + scenario_schema + "\", got \"" + schema + "\"");
+  s.name = r.string("name");
+  if (s.name.empty()) r.fail("name", "expected a non-empty name");
+  s.description = r.string_or("description", "");
+  s.dimension = int(r.integer("dimension", 2, 3));
+  const int D = s.dimension;
+
+  s.container = read_box(r.object("container"), D, false);
+  if (r.has("obstacles"))
+    for (auto& o : r.object_array("obstacles", true)) {
+      s.obstacles.push_back(read_box(o, D, false));
+      if (!inside(s.obstacles.back(), s.container)) o.fail("", "expected the obstacle inside the container");
+    }
+  for (auto& o : r.object_array("fluid", false)) {
+    s.fluid.push_back(read_box(o, D, true));
+    if (!inside(s.fluid.back(), s.container)) o.fail("", "expected the fluid box inside the container");
+  }
+
+  const bool has_n = r.has("particles"), has_dx = r.has("spacing");
+  if (has_n == has_dx) r.fail(has_n ? "spacing" : "particles", "expected exactly one of 'particles' and 'spacing'");
+  if (has_n) s.particles = r.integer("particles", 1, max_particles);
+  else s.spacing = r.number("spacing", 0, inf, true);
+  // The lattice may not exceed the particle limit.
+  const double dx = s.resolved_spacing();
+  if (s.fluid_volume() / std::pow(dx, D) > 1.05 * double(max_particles))
+    r.fail(has_n ? "particles" : "spacing", "expected at most " + std::to_string(max_particles) + " fluid particles, this spacing gives about " +
+                                                std::to_string((long long)(s.fluid_volume() / std::pow(dx, D))));
+  s.jitter = r.number_or("jitter", 0.0, 0.0, 0.5);
+  s.seed = (unsigned long long)r.integer_or("seed", 0, 0, (1LL << 53));
+
+  if (auto p = r.optional_object("physics")) {
+    s.rest_density = p->number_or("rest_density", 1000.0, 0.0, inf, true);
+    s.gravity = p->has("gravity") ? p->vector("gravity", D) : std::vector<double>{};
+    s.viscosity = p->number_or("viscosity", s.viscosity, 0.0, inf);
+    const std::string def = "cubic_spline";
+    s.kernel = parse_kernel_type(p->enumeration("kernel", {"cubic_spline", "wendland_c2"}, &def));
+  }
+  if (s.gravity.empty()) {
+    s.gravity.assign(size_t(D), 0.0);
+    s.gravity[1] = -9.81;
+  }
+
+  auto t = r.object("time");
+  s.t_end = t.number("end", 0.0, 1e6, true);
+  if (t.has("dt")) {
+    const Json& dt = t.raw("dt");
+    if (dt.is_string()) {
+      if (dt.get<std::string>() != "cfl") t.fail("dt", "expected \"cfl\" or a positive number of seconds, got " + describe(dt));
+    } else {
+      s.fixed_dt = t.number("dt", 0.0, s.t_end, true);
+    }
+  }
+  s.cfl = t.number_or("cfl", s.cfl, 0.0, 1.0, true);
+  s.dt_max = t.number_or("dt_max", s.dt_max, 0.0, s.t_end, true);
+
+  if (r.has("solver")) {
+    const Json& b = r.raw("solver");
+    if (!b.is_object() || b.empty()) r.fail("solver", "expected an object {\"<solver name>\": {parameters}} with at least one solver");
+    s.solver_block = b;
+    r.consume("solver");  // checked against the registry when the solver is resolved
+  }
+
+  if (auto m = r.optional_object("measure")) {
+    s.samples = int(m->integer_or("samples", 9, 1, 1000));
+    s.every = int(m->integer_or("every", 1, 1, 1000000));
+    if (m->has("probes")) {
+      const Json& pj = m->raw("probes");
+      if (!pj.is_array()) m->fail("probes", "expected an array of points, got " + describe(pj));
+      for (size_t k = 0; k < pj.size(); ++k) {
+        const std::string ptr = m->pointer("probes") + "/" + std::to_string(k);
+        if (!pj[k].is_array() || int(pj[k].size()) != D)
+          throw InputError(file, ptr, "expected a point of " + std::to_string(D) + " numbers, got " + describe(pj[k]));
+        std::vector<double> p;
+        for (auto& e : pj[k]) {
+          if (!e.is_number() || !std::isfinite(e.get<double>()))
+            throw InputError(file, ptr, "expected a point of finite numbers, got " + describe(pj[k]));
+          p.push_back(e.get<double>());
+        }
+        s.probes.push_back(p);
+      }
+    }
+    if (m->has("snapshots")) s.snapshots = m->number_array("snapshots", 0.0, s.t_end);
+  }
+  reader.finish();
+  return s;
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+  Json doc = load_json_file(path);
+  if (!doc.is_object()) throw InputError(path, "", "expected a JSON object at the top level");
+  for (auto& o : overrides) apply_override(doc, o);
+  return parse_scenario(doc, path);
+}
+
+}  // namespace sph

@@ -1,0 +1,76 @@
+#pragma once
+// Scenario files (sphbench.scenario/1): strict loading into a dimension-agnostic description.
+// The geometry is turned into particles by setup.hpp; solver parameters are checked against
+// the solver registry (solvers/registry.hpp), so the `solver` block is kept as JSON here.
+// Units: SI (metres, seconds, kg/m^3, m^2/s).
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/json_reader.hpp"
+#include "common/kernel.hpp"
+
+namespace sph {
+
+inline constexpr const char* scenario_schema = "sphbench.scenario/1";
+inline constexpr long long max_particles = 100'000'000;
+
+struct BoxSpec {
+  std::vector<double> min, max;
+  std::vector<double> velocity;  // fluid boxes only; zero when absent
+};
+
+// Lattice points along one box axis at spacing dx: as many whole spacings as fit (never
+// overhanging the box by more than a rounding error), at least one.
+inline long long lattice_points(double size, double dx) {
+  return std::max(1LL, (long long)std::min(1e12, std::floor(size / dx + 1e-6)));
+}
+
+struct Scenario {
+  std::string file;  // path it was loaded from ("" when built in memory)
+  std::string name, description;
+  int dimension = 2;
+  BoxSpec container;
+  std::vector<BoxSpec> obstacles;
+  std::vector<BoxSpec> fluid;
+  std::optional<long long> particles;  // target count: spacing derived from the fluid volume
+  std::optional<double> spacing;       // or the spacing dx itself
+  double jitter = 0;                   // fraction of dx
+  unsigned long long seed = 0;
+  double rest_density = 1000;
+  std::vector<double> gravity;
+  double viscosity = 0.001;
+  KernelType kernel = KernelType::cubic_spline;
+  double t_end = 1;
+  std::optional<double> fixed_dt;  // time.dt as a number; "cfl" otherwise
+  double cfl = 0.25;
+  double dt_max = 0.005;
+  Json solver_block = Json::object();  // {<solver>: {parameters}}, in file order
+  int samples = 9;
+  int every = 1;
+  std::vector<std::vector<double>> probes;
+  std::vector<double> snapshots;
+  Json source;  // the document after --set overrides, for the record
+
+  // Fluid volume (area in 2D) after removing the obstacles' overlap is not subtracted: the sum of
+  // the fluid boxes' volumes, used to derive dx from a target particle count.
+  double fluid_volume() const;
+  // The spacing dx this scenario resolves to.
+  double resolved_spacing() const;
+  // Fluid particles the boxes' lattices hold at spacing dx (obstacles not cut out).
+  long long lattice_count(double dx) const;
+};
+
+// Applies one `key=value` override (dotted path into the document; numeric tokens index
+// arrays; the value is JSON if it parses as JSON, a string otherwise). Setting `particles`
+// removes `spacing` and the other way round. Throws InputError naming `--set`.
+void apply_override(Json& doc, const std::string& assignment);
+// Sets a dotted path to a value (used by --set and by matrix axes).
+void set_dotted(Json& doc, const std::string& path, const Json& value, const std::string& origin);
+
+Scenario parse_scenario(const Json& doc, const std::string& file);
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
+
+}  // namespace sph

@@ -1,0 +1,100 @@
+#pragma once
+// The shared SPH passes. Every pass walks the neighbour lists through for_neighbours (the one
+// neighbour loop): parallel over fluid particles i, xij and rij computed once per pair, the
+// caller's per-pair lambda inlined, writes to slot i only. Positions are a parameter, so
+// predicted-position passes reuse the start-of-step lists.
+// References: [Mon05] Monaghan 2005 (SPH, artificial viscosity);
+//             [AIAT12] Akinci et al. 2012 (boundary handling);
+//             [BT07] Becker & Teschner 2007.
+#include <cmath>
+
+#include "common/parallel.hpp"
+#include "common/state.hpp"
+
+namespace sph {
+
+// Calls f(j, xij, rij) for every neighbour j of particle i in `list`, xij = xi - xj[j].
+template <int D, class F>
+inline void for_neighbours(const NeighbourList& list, Index i, const Vec<D>& xi, const Vec<D>* xj, F&& f) {
+  const Index* idx = list.indices.data();
+  for (Index k = list.offsets[i], end = list.offsets[i + 1]; k < end; ++k) {
+    const Index j = idx[k];
+    const Vec<D> xij = xi - xj[j];
+    const Real rij = xij.norm();
+    f(j, xij, rij);
+  }
+}
+
+// rho_i = sum_j m W_ij + sum_b psi_b W_ib, self included.
+template <int D>
+inline void compute_density(const State<D>& s, const Vec<D>* x, Real* rho) {
+  const auto& K = s.kernel;
+  const Vec<D>* xb = s.boundary.x.data();
+  const Real* psi = s.boundary.psi.data();
+  parallel_for(s.fluid.size(), [&](Index i) {
+    Real fluid = K.W0();
+    for_neighbours(s.ff, i, x[i], x, [&](Index, const Vec<D>&, Real rij) { fluid += K.W(rij); });
+    Real bnd = 0;
+    for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>&, Real rib) { bnd += psi[b] * K.W(rib); });
+    rho[i] = s.mass * fluid + bnd;
+  });
+}
+
+// a_i = g + 2(d+2) nu sum_j (m/rho_j) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) gradW_ij  [Mon05]
+// (fluid-fluid only: walls are free-slip).
+template <int D>
+inline void non_pressure_acceleration(const State<D>& s, Vec<D>* a) {
+  const auto& K = s.kernel;
+  const Vec<D>* x = s.fluid.x.data();
+  const Vec<D>* v = s.fluid.v.data();
+  const Real* rho = s.fluid.rho.data();
+  const Real coef = Real(2 * (D + 2)) * s.viscosity * s.mass;
+  const Real eps = Real(0.01) * s.h * s.h;
+  parallel_for(s.fluid.size(), [&](Index i) {
+    Vec<D> visc = Vec<D>::Zero();
+    if (coef != Real(0))
+      for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
+        const Real vx = (v[i] - v[j]).dot(xij);
+        visc += (vx / (rho[j] * (rij * rij + eps))) * K.gradW(xij, rij);
+      });
+    a[i] = s.gravity + coef * visc;
+  });
+}
+
+// a_i = -sum_j m (p_i/rho_i^2 + p_j/rho_j^2) gradW_ij - sum_b psi_b (2 p_i/rho_i^2) gradW_ib,
+// the boundary carrying the mirrored pressure and density of i [AIAT12 eq. 10].
+template <int D>
+inline void pressure_acceleration(const State<D>& s, const Vec<D>* x, const Real* rho, const Real* p, Vec<D>* a) {
+  const auto& K = s.kernel;
+  const Vec<D>* xb = s.boundary.x.data();
+  const Real* psi = s.boundary.psi.data();
+  parallel_for(s.fluid.size(), [&](Index i) {
+    const Real pi = p[i] / (rho[i] * rho[i]);
+    Vec<D> fluid = Vec<D>::Zero();
+    for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
+      fluid += (pi + p[j] / (rho[j] * rho[j])) * K.gradW(xij, rij);
+    });
+    Vec<D> bnd = Vec<D>::Zero();
+    for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) { bnd += psi[b] * K.gradW(xib, rib); });
+    a[i] = -s.mass * fluid - (Real(2) * pi) * bnd;
+  });
+}
+
+// Symplectic Euler: v += dt a; x += dt v.
+template <int D>
+inline void integrate(State<D>& s, const Vec<D>* a, Real dt) {
+  Vec<D>* x = s.fluid.x.data();
+  Vec<D>* v = s.fluid.v.data();
+  parallel_for(s.fluid.size(), [&](Index i) {
+    v[i] += dt * a[i];
+    x[i] += dt * v[i];
+  });
+}
+
+// Largest fluid speed [m/s].
+template <int D>
+inline Real max_speed(const State<D>& s) {
+  return Real(std::sqrt(parallel_max(s.fluid.size(), [&](Index i) { return s.fluid.v[i].squaredNorm(); })));
+}
+
+}  // namespace sph

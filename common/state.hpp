@@ -1,0 +1,71 @@
+#pragma once
+// The simulation state that every solver shares: constants, fluid particles (structure of
+// arrays, reordered by cell), static boundary particles with Akinci volumes, and the
+// start-of-step neighbour lists (fluid-fluid and fluid-boundary, compressed rows).
+// Solver-private arrays (predicted positions, ...) live in the solver, not here.
+// Units: SI. Array sizes: fluid arrays have fluid.size() entries, boundary arrays boundary.size().
+// References: Akinci et al. 2012 (boundary volumes psi_b = rho0 V_b, V_b = 1 / sum_k W_bk).
+#include <string>
+#include <vector>
+
+#include "common/kernel.hpp"
+#include "common/neighbour_search.hpp"
+#include "common/types.hpp"
+
+namespace sph {
+
+template <int D>
+struct FluidParticles {
+  std::vector<Vec<D>> x, v;   // position [m], velocity [m/s]
+  std::vector<Real> rho, p;   // density [kg/m^3], pressure [Pa] (the last solve's)
+  std::vector<Index> id;      // stable particle id (the arrays are reordered)
+  Index size() const { return Index(x.size()); }
+  void resize(Index n);
+  // Reorders every array so that new slot k holds old slot order[k].
+  void permute(const std::vector<Index>& order);
+};
+
+template <int D>
+struct BoundaryParticles {
+  std::vector<Vec<D>> x;     // position [m]
+  std::vector<Real> volume;  // Akinci volume V_b [m^D]
+  std::vector<Real> psi;     // rho0 V_b [kg]
+  Index size() const { return Index(x.size()); }
+};
+
+template <int D>
+struct State {
+  Kernel<D> kernel;
+  Real dx = 0;             // particle spacing (diameter) [m]
+  Real h = 0;              // support radius, 2 dx [m]
+  Real mass = 0;           // fluid particle mass [kg], from the prototype lattice
+  Real rho0 = 1000;        // rest density [kg/m^3]
+  Real viscosity = 0;      // kinematic viscosity nu [m^2/s]
+  Vec<D> gravity = Vec<D>::Zero();
+  Box<D> container;
+  Index prototype_neighbours = 0;  // neighbours of a particle inside the full rest lattice
+
+  FluidParticles<D> fluid;
+  BoundaryParticles<D> boundary;
+
+  NeighbourList ff;  // fluid -> fluid (self excluded)
+  NeighbourList fb;  // fluid -> boundary
+
+  double t = 0;        // simulated time [s]
+  long long step = 0;  // steps taken
+
+  State() : m_fluid_grid(1), m_boundary_grid(1) {}
+  // Sets the kernel and the grids for support radius h; indexes the boundary; computes volumes.
+  void init_boundary();
+  // Reorders the fluid by cell and rebuilds ff and fb from the current positions.
+  // Positions must be finite (the caller checks divergence first).
+  void update_neighbours();
+  const GridSearch<D>& fluid_grid() const { return m_fluid_grid; }
+  const GridSearch<D>& boundary_grid() const { return m_boundary_grid; }
+
+ private:
+  GridSearch<D> m_fluid_grid;
+  GridSearch<D> m_boundary_grid;
+};
+
+}  // namespace sph

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs every Debian package sphbench needs. Idempotent: quick when all is present.
+set -euo pipefail
+packages=(
+  build-essential cmake
+  libeigen3-dev nlohmann-json3-dev libcli11-dev
+  libgtest-dev googletest libbenchmark-dev
+  python3-matplotlib python3-jsonschema python3-numpy
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#packages[@]} packages present"
+  exit 0
+fi
+echo "setup: installing ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,11 @@
+// The one list of built-in solvers. A new solver is one file pair and one line here.
+#include "solvers/registry.hpp"
+#include "solvers/wcsph.hpp"
+
+namespace sph {
+
+void register_builtin_solvers(Registry& r) {
+  r.add(wcsph_info());
+}
+
+}  // namespace sph

@@ -1,0 +1,85 @@
+#include "solvers/solver.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+#include "common/sph_passes.hpp"
+
+namespace sph {
+
+PhaseSeconds& PhaseSeconds::operator+=(const PhaseSeconds& o) {
+  neighbour_search += o.neighbour_search;
+  non_pressure += o.non_pressure;
+  pressure_solve += o.pressure_solve;
+  integrate += o.integrate;
+  measure += o.measure;
+  return *this;
+}
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point& t0) {
+  const auto t1 = Clock::now();
+  const double s = std::chrono::duration<double>(t1 - t0).count();
+  t0 = t1;
+  return s;
+}
+}  // namespace
+
+template <int D>
+Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
+  if (rule.fixed) return rule.dt_fixed;
+  const Real vmax = max_speed(s);
+  const Real small = Real(1e-6);
+  Real dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
+  return std::min(dt, dt_bound(s, vmax, rule));
+}
+
+template <int D>
+StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D>* observer) {
+  StepResult r;
+  auto t0 = Clock::now();
+  r.reason = position_divergence(s);
+  if (!r.reason.empty()) {
+    r.diverged = true;
+    return r;
+  }
+  s.update_neighbours();
+  r.seconds.neighbour_search = since(t0);
+
+  compute_density(s, s.fluid.x.data(), s.fluid.rho.data());
+  r.seconds.non_pressure = since(t0);
+
+  r.density = density_errors(s);
+  r.reason = density_divergence(s, r.density);
+  if (!r.reason.empty()) {
+    r.diverged = true;
+    r.seconds.measure = since(t0);
+    return r;
+  }
+  if (observer) observer->observe(s, r.density);
+  r.seconds.measure = since(t0);
+
+  const Index n = s.fluid.size();
+  m_a_other.resize(size_t(n));
+  m_a_pressure.resize(size_t(n));
+  m_a_total.resize(size_t(n));
+  non_pressure_acceleration(s, m_a_other.data());
+  r.dt = choose_dt(s, rule);
+  r.seconds.non_pressure += since(t0);
+
+  solve_pressure(s, r.dt, r.pressure);
+  r.seconds.pressure_solve = since(t0);
+
+  parallel_for(n, [&](Index i) { m_a_total[i] = m_a_other[i] + m_a_pressure[i]; });
+  integrate(s, m_a_total.data(), r.dt);
+  s.t += r.dt;
+  s.step += 1;
+  r.seconds.integrate = since(t0);
+  return r;
+}
+
+template class Solver<2>;
+template class Solver<3>;
+
+}  // namespace sph

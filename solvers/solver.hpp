@@ -1,0 +1,86 @@
+#pragma once
+// The solver interface. Solver<D>::step() is shared and not overridden (template method):
+//   divergence check -> neighbour search -> density -> measurement (observer, timed apart)
+//   -> non-pressure forces -> time step -> solve_pressure (the hook) -> symplectic Euler.
+// A solver supplies only solve_pressure (the pressure acceleration for this step) and,
+// optionally, a bound on dt. It sees the shared State and owns only its private arrays.
+// References: DESIGN.md sections 3-5.
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/json_reader.hpp"
+#include "common/metrics.hpp"
+#include "common/state.hpp"
+
+namespace sph {
+
+// How the step length is chosen: fixed, or dt = min(dt_max, cfl dx / max(v_max, small),
+// solver bound).
+struct TimeStepRule {
+  bool fixed = false;
+  Real dt_fixed = 0;
+  Real cfl = 0.25;
+  Real dt_max = 0.005;
+};
+
+// What solve_pressure reports for one step.
+struct PressureReport {
+  int iterations = 0;          // 0 for non-iterative solvers
+  double solver_error = 0;     // the solver's own residual at its stop
+  bool max_iterations_hit = false;
+  double divergence_fraction = -1;  // pcisph_splash: fraction whose error came from e_div (<0: n/a)
+};
+
+struct PhaseSeconds {
+  double neighbour_search = 0, non_pressure = 0, pressure_solve = 0, integrate = 0, measure = 0;
+  double solver() const { return neighbour_search + non_pressure + pressure_solve + integrate; }
+  PhaseSeconds& operator+=(const PhaseSeconds& o);
+};
+
+struct StepResult {
+  bool diverged = false;
+  std::string reason;
+  Real dt = 0;
+  PressureReport pressure;
+  PhaseSeconds seconds;
+  DensityErrors density;  // of the start-of-step state (always measured: divergence test)
+};
+
+// Called in the middle of a step with the start-of-step state (after neighbours and density).
+template <int D>
+class StepObserver {
+ public:
+  virtual ~StepObserver() = default;
+  virtual void observe(const State<D>& s, const DensityErrors& e) = 0;
+};
+
+template <int D>
+class Solver {
+ public:
+  virtual ~Solver() = default;
+  // One step; never overridden.
+  StepResult step(State<D>& s, const TimeStepRule& rule, StepObserver<D>* observer);
+  // Every resolved parameter, as recorded in the result.
+  virtual Json parameters() const = 0;
+  virtual std::string name() const = 0;
+  // The dt this solver would take for the state's current velocities (for `sphbench check`).
+  Real choose_dt(const State<D>& s, const TimeStepRule& rule) const;
+
+ protected:
+  // Fills m_a_pressure (pressure acceleration per fluid particle) and s.fluid.p for this step.
+  // On entry s.fluid.rho holds the start-of-step density and m_a_other the non-pressure
+  // acceleration (gravity + viscosity).
+  virtual void solve_pressure(State<D>& s, Real dt, PressureReport& report) = 0;
+  // Extra bound on dt (e.g. the speed of sound); +inf when none.
+  virtual Real dt_bound(const State<D>&, Real /*v_max*/, const TimeStepRule&) const {
+    return std::numeric_limits<Real>::infinity();
+  }
+
+  std::vector<Vec<D>> m_a_other;     // non-pressure acceleration [m/s^2]
+  std::vector<Vec<D>> m_a_pressure;  // pressure acceleration [m/s^2]
+  std::vector<Vec<D>> m_a_total;
+};
+
+}  // namespace sph

@@ -1,0 +1,17 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+# Every tests/test_*.cpp is part of the one test executable.
+file(GLOB SPHBENCH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(sphbench_tests ${SPHBENCH_TEST_SOURCES})
+target_link_libraries(sphbench_tests PRIVATE sphbench_driver GTest::gtest_main)
+target_compile_definitions(sphbench_tests PRIVATE SPHBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(sphbench_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# Tests of the program and the files it writes (Debian's python3 with python3-jsonschema).
+file(GLOB SPHBENCH_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
+foreach(t ${SPHBENCH_PY_TESTS})
+  get_filename_component(name ${t} NAME_WE)
+  add_test(NAME py.${name} COMMAND /usr/bin/python3 ${t})
+  set_tests_properties(py.${name} PROPERTIES TIMEOUT 600
+    ENVIRONMENT "SPHBENCH=$<TARGET_FILE:sphbench>;SPHBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()
