@@ -217,6 +217,7 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   r["fluid_particles"] = fluid;
   r["boundary_particles"] = boundary;
   r["seed"] = sc.seed;
+  r["boundary"] = {{"volume", sc.boundary_volume}, {"layers", boundary_layers}};
   r["jitter"] = sc.jitter;
   r["physics"] = {{"rest_density", sc.rest_density}, {"gravity", sc.gravity}, {"viscosity", sc.viscosity},
                   {"kernel", kernel_name(sc.kernel)}};

@@ -153,6 +153,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    for (auto* sub : {run, check})
+      if (*sub && sub->count("--solver") && solver.empty()) throw InputError("--solver", "", "expected a solver name, got an empty one");
+    if (*run && run->count("--out") && out.empty()) throw InputError("--out", "", "expected a file path, got an empty one");
     if (*run) return cmd_run(file, solver, sets, threads, out, quiet);
     if (*list) return cmd_list();
     if (*check) return cmd_check(file, solver, sets);

@@ -34,6 +34,9 @@ std::string fmt_num(double v) {
 }  // namespace
 
 std::string describe(const Json& j) {
+  // Never dump a structure (it may be nested deeper than the stack allows).
+  if (j.is_array()) return "an array of " + std::to_string(j.size());
+  if (j.is_object()) return "an object of " + std::to_string(j.size()) + " keys";
   std::string s = j.dump();
   if (s.size() > 40) s = s.substr(0, 37) + "...";
   return s;
@@ -54,6 +57,8 @@ Json parse_json_text(const std::string& text, const std::string& file) {
     throw InputError(file, "", "file is empty, expected a JSON object");
   try {
     return Json::parse(text);
+  } catch (const Json::out_of_range& e) {
+    throw InputError(file, "", std::string("invalid JSON: a number out of range (") + e.what() + ")");
   } catch (const Json::parse_error& e) {
     // Byte offset to line and column.
     size_t pos = std::min(e.byte == 0 ? size_t(0) : size_t(e.byte - 1), text.size());

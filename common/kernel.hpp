@@ -4,6 +4,7 @@
 // Units: r and h in metres; W in 1/m^D; gradW in 1/m^(D+1).
 // References: Monaghan 2005 (cubic spline, written with support h);
 //             Wendland 1995, Dehnen & Aly 2012 (Wendland C2 normalisations).
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -37,8 +38,8 @@ struct Kernel {
 
   // W(r), r >= 0.
   Real W(Real r) const {
-    const Real q = r * inv_h;
-    if (q >= Real(1)) return 0;
+    if (r >= h) return 0;  // compare r itself: r * (1/h) may round below 1 at r = h
+    const Real q = std::min(r * inv_h, Real(1));
     if (type == KernelType::cubic_spline) {
       if (q <= Real(0.5)) return sigma * (Real(6) * q * q * (q - Real(1)) + Real(1));
       const Real s = Real(1) - q;
@@ -51,8 +52,8 @@ struct Kernel {
 
   // dW/dr divided by r (so that gradW = xij * dW_over_r(r)); finite at r = 0.
   Real dW_over_r(Real r) const {
-    const Real q = r * inv_h;
-    if (q >= Real(1)) return 0;
+    if (r >= h) return 0;
+    const Real q = std::min(r * inv_h, Real(1));
     if (type == KernelType::cubic_spline) {
       if (q <= Real(0.5)) return sigma * inv_h * inv_h * (Real(18) * q - Real(12));  // d/dq(6q^3-6q^2)/q
       if (r <= Real(0)) return 0;

@@ -62,8 +62,17 @@ std::string position_divergence(const State<D>& s) {
     if (!x.allFinite() || !v.allFinite()) return 2.0;
     return s.container.outside_by(x) > limit ? 1.0 : 0.0;
   });
-  if (bad >= 2.0) return "non-finite position or velocity";
-  if (bad >= 1.0) return "a particle left the container by more than h";
+  if (bad < 1.0) return "";
+  // Name the first offending particle (lowest slot), for the record.
+  for (Index i = 0; i < n; ++i) {
+    const Vec<D>& x = s.fluid.x[i];
+    const bool nonfinite = !x.allFinite() || !s.fluid.v[i].allFinite();
+    if (!nonfinite && s.container.outside_by(x) <= limit) continue;
+    std::ostringstream m;
+    m << (nonfinite ? "non-finite position or velocity" : "a particle left the container by more than h") << " (particle "
+      << s.fluid.id[i] << " at [" << x.transpose() << "], speed " << s.fluid.v[i].norm() << " m/s)";
+    return m.str();
+  }
   return "";
 }
 

@@ -41,8 +41,12 @@ void check_writable(const std::string& path, const std::string& what) {
   while (!p.empty() && !fs::exists(p)) p = p.parent_path();
   if (p.empty()) p = ".";
   if (!fs::is_directory(p)) throw InputError(path, "", what + ": " + p.string() + " is not a folder");
-  if (::access(p.c_str(), W_OK | X_OK) != 0)
-    throw InputError(path, "", what + ": folder " + p.string() + " is not writable: " + std::strerror(errno));
+  // access() says yes to root everywhere: create (and remove) a probe file instead.
+  const std::string probe = (p / (".sphbench-probe." + std::to_string(::getpid()))).string();
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
+  if (fd < 0) throw InputError(path, "", what + ": folder " + p.string() + " is not writable: " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
 }
 
 void write_file_atomic(const std::string& path, const std::string& text) {

@@ -152,6 +152,10 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
   s.jitter = r.number_or("jitter", 0.0, 0.0, 0.5);
   s.seed = (unsigned long long)r.integer_or("seed", 0, 0, (1LL << 53));
 
+  if (auto b = r.optional_object("boundary")) {
+    const std::string def = "lattice";
+    s.boundary_volume = b->enumeration("volume", {"lattice", "akinci"}, &def);
+  }
   if (auto p = r.optional_object("physics")) {
     s.rest_density = p->number_or("rest_density", 1000.0, 0.0, inf, true);
     s.gravity = p->has("gravity") ? p->vector("gravity", D) : std::vector<double>{};

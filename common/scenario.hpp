@@ -39,6 +39,7 @@ struct Scenario {
   std::optional<double> spacing;       // or the spacing dx itself
   double jitter = 0;                   // fraction of dx
   unsigned long long seed = 0;
+  std::string boundary_volume = "lattice";  // "lattice" | "akinci", see setup.hpp
   double rest_density = 1000;
   std::vector<double> gravity;
   double viscosity = 0.001;

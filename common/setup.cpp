@@ -115,6 +115,14 @@ std::vector<Vec<D>> sample_container(const Box<D>& box, Real dx, int layers) {
 }
 
 template <int D>
+Real boundary_cell_volume(const Box<D>& box, Real dx) {
+  const auto n = counts(box, dx);
+  Real v = 1;
+  for (int d = 0; d < D; ++d) v *= box.size()[d] / Real(n[d]);
+  return v;
+}
+
+template <int D>
 std::vector<Vec<D>> sample_obstacle(const Box<D>& box, Real dx, int layers) {
   const auto n = counts(box, dx);
   Vec<D> s;
@@ -180,8 +188,13 @@ State<D> build_state(const Scenario& sc) {
   }
 
   s.boundary.x = sample_container<D>(s.container, s.dx, boundary_layers);
+  const bool lattice = sc.boundary_volume == "lattice";
+  if (lattice) s.boundary.volume.assign(s.boundary.x.size(), boundary_cell_volume<D>(s.container, s.dx));
   for (auto& o : obstacles)
-    for (auto& p : sample_obstacle<D>(o, s.dx, boundary_layers)) s.boundary.x.push_back(p);
+    for (auto& p : sample_obstacle<D>(o, s.dx, boundary_layers)) {
+      s.boundary.x.push_back(p);
+      if (lattice) s.boundary.volume.push_back(boundary_cell_volume<D>(o, s.dx));
+    }
   s.init_boundary();
   s.update_neighbours();
   return s;
@@ -195,6 +208,7 @@ State<D> build_state(const Scenario& sc) {
   template std::vector<Vec<D>> fill_box<D>(const Box<D>&, Real);             \
   template std::vector<Vec<D>> sample_container<D>(const Box<D>&, Real, int); \
   template std::vector<Vec<D>> sample_obstacle<D>(const Box<D>&, Real, int);  \
+  template Real boundary_cell_volume<D>(const Box<D>&, Real);                 \
   template State<D> build_state<D>(const Scenario&);
 SPH_INSTANTIATE(2)
 SPH_INSTANTIATE(3)

@@ -3,10 +3,18 @@
 // prototype particle (mass, neighbour count, PCISPH delta), and boundary sampling of the
 // container walls and box obstacles.
 //
-// Boundary layout: `boundary_layers` (2) layers of particles on the continuation of a lattice
-// of spacing ~dx, the first at dx/2 behind the wall surface. With Akinci volumes this gives a
-// fluid particle of the rest lattice next to a flat wall a density within 3% of rho0 (cubic
-// spline, h = 2 dx); one layer gives 6-7%, a layer on the wall surface itself over 40%.
+// Boundary layout: `boundary_layers` (2, = h/dx) layers of particles on the continuation of a
+// lattice of spacing ~dx, the first at dx/2 behind the wall surface.
+// Volumes (scenario key boundary.volume):
+//  - "lattice" (default): V_b = the lattice cell volume (prod of the per-axis spacings). The
+//    walls then continue the rest lattice, so a fluid particle of the rest lattice has density
+//    rho0 next to walls, edges and corners alike.
+//  - "akinci": V_b = 1 / sum_k W_bk over boundary neighbours [Akinci12]. Made for one layer
+//    sampling a surface; on this multi-layer lattice it over-weights the first layer by ~60%:
+//    a rest-lattice particle next to a flat wall gets 1.026-1.030 rho0 (cubic spline, h = 2dx),
+//    more at edges and corners (one layer: 1.06-1.07; a layer on the wall surface: over 1.4).
+//    That excess kicks WCSPH at t = 0 and makes PCISPH's iteration diverge in the first step
+//    of a thin 3D tank (hydrostatic_3d), which is why it is not the default.
 // References: Akinci et al. 2012; Solenthaler & Pajarola 2009 (prototype particle).
 #include <vector>
 
@@ -33,6 +41,9 @@ std::vector<Vec<D>> fill_box(const Box<D>& box, Real dx);
 // Boundary particles outside the container box (a closed shell of `layers` layers).
 template <int D>
 std::vector<Vec<D>> sample_container(const Box<D>& box, Real dx, int layers);
+// The cell volume of the lattice sample_container / sample_obstacle use for this box.
+template <int D>
+Real boundary_cell_volume(const Box<D>& box, Real dx);
 
 // Boundary particles inside a solid box, the outermost `layers` layers.
 template <int D>

@@ -40,8 +40,10 @@ inline void compute_density(const State<D>& s, const Vec<D>* x, Real* rho) {
   });
 }
 
-// a_i = g + 2(d+2) nu sum_j (m/rho_j) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) gradW_ij  [Mon05]
-// (fluid-fluid only: walls are free-slip).
+// a_i = g + 2(d+2) nu sum_j (m/rho_ij) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) gradW_ij  [Mon05]
+// with rho_ij = (rho_i + rho_j) / 2 (fluid-fluid only: walls are free-slip). DESIGN writes
+// rho_j; the pair-averaged density makes each pair's forces equal and opposite, so that total
+// momentum is conserved, and equals rho_j wherever the density is uniform.
 template <int D>
 inline void non_pressure_acceleration(const State<D>& s, Vec<D>* a) {
   const auto& K = s.kernel;
@@ -55,7 +57,7 @@ inline void non_pressure_acceleration(const State<D>& s, Vec<D>* a) {
     if (coef != Real(0))
       for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
         const Real vx = (v[i] - v[j]).dot(xij);
-        visc += (vx / (rho[j] * (rij * rij + eps))) * K.gradW(xij, rij);
+        visc += (Real(2) * vx / ((rho[i] + rho[j]) * (rij * rij + eps))) * K.gradW(xij, rij);
       });
     a[i] = s.gravity + coef * visc;
   });

@@ -36,12 +36,14 @@ void State<D>::init_boundary() {
   m_boundary_grid.build(boundary.x.data(), boundary.size());
   NeighbourList bb;
   m_boundary_grid.query(boundary.x.data(), boundary.size(), true, bb);
+  // Volumes given by the sampler (lattice volumes) are kept; otherwise Akinci's.
+  const bool akinci = boundary.volume.size() != boundary.x.size();
   boundary.volume.resize(boundary.x.size());
   boundary.psi.resize(boundary.x.size());
   parallel_for(boundary.size(), [&](Index b) {
     Real sum = kernel.W0();  // [Akinci12 eq. 4], self included
     for (Index k : bb.row(b)) sum += kernel.W((boundary.x[b] - boundary.x[k]).norm());
-    boundary.volume[b] = Real(1) / sum;
+    if (akinci) boundary.volume[b] = Real(1) / sum;
     boundary.psi[b] = rho0 * boundary.volume[b];
   });
 }

@@ -55,7 +55,9 @@ struct State {
   long long step = 0;  // steps taken
 
   State() : m_fluid_grid(1), m_boundary_grid(1) {}
-  // Sets the kernel and the grids for support radius h; indexes the boundary; computes volumes.
+  // Sets the grids for support radius h, indexes the boundary, and computes psi = rho0 V_b.
+  // When boundary.volume is not filled in, V_b is Akinci's 1 / sum_k W_bk over boundary
+  // neighbours (self included); otherwise the given volumes are kept.
   void init_boundary();
   // Reorders the fluid by cell and rebuilds ff and fb from the current positions.
   // Positions must be finite (the caller checks divergence first).

@@ -2,10 +2,12 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 # Every tests/test_*.cpp is part of the one test executable.
 file(GLOB SPHBENCH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-add_executable(sphbench_tests ${SPHBENCH_TEST_SOURCES})
-target_link_libraries(sphbench_tests PRIVATE sphbench_driver GTest::gtest_main)
-target_compile_definitions(sphbench_tests PRIVATE SPHBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(sphbench_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+if(SPHBENCH_TEST_SOURCES)
+  add_executable(sphbench_tests ${SPHBENCH_TEST_SOURCES})
+  target_link_libraries(sphbench_tests PRIVATE sphbench_driver GTest::gtest_main)
+  target_compile_definitions(sphbench_tests PRIVATE SPHBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(sphbench_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()
 
 # Tests of the program and the files it writes (Debian's python3 with python3-jsonschema).
 file(GLOB SPHBENCH_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)

@@ -1,0 +1,102 @@
+#include "solvers/pcisph_base.hpp"
+
+#include "common/setup.hpp"
+#include "common/sph_passes.hpp"
+
+namespace sph {
+
+template <int D>
+Real pcisph_gradient_sum(const Kernel<D>& K, Real dx) {
+  Vec<D> S = Vec<D>::Zero();
+  double sq = 0;
+  for (auto& xj : prototype_neighbours<D>(dx, K.h)) {
+    const Vec<D> xij = -xj;  // x_0 - x_j with x_0 = 0
+    const Vec<D> g = K.gradW(xij, xij.norm());
+    S += g;
+    sq += double(g.dot(g));
+  }
+  return Real(double(S.dot(S)) + sq);
+}
+
+std::vector<ParamSpec> pcisph_common_params() {
+  return {
+      {"min_iterations", ParamSpec::Kind::integer, "least pressure iterations per step", Json(3), 1, 1000, false, {}},
+      {"max_iterations", ParamSpec::Kind::integer, "most pressure iterations per step (steps that stop here are counted)", Json(100), 1, 100000, false, {}},
+      {"max_density_error", ParamSpec::Kind::number, "stop when mean max(rho_err, 0)/rho0 is at most this", Json(0.01), 0, 1, true, {}},
+  };
+}
+
+template <int D>
+PredictorCorrector<D>::PredictorCorrector(const Json& params, const State<D>& s)
+    : m_min_iterations(params.at("min_iterations").get<int>()),
+      m_max_iterations(params.at("max_iterations").get<int>()),
+      m_max_error(params.at("max_density_error").get<double>()),
+      m_gradient_sum(pcisph_gradient_sum<D>(s.kernel, s.dx)) {
+  if (m_min_iterations > m_max_iterations)
+    throw InputError("", "", "expected min_iterations <= max_iterations, got " + std::to_string(m_min_iterations) + " > " +
+                                 std::to_string(m_max_iterations));
+}
+
+template <int D>
+Json PredictorCorrector<D>::parameters() const {
+  Json p;
+  p["min_iterations"] = m_min_iterations;
+  p["max_iterations"] = m_max_iterations;
+  p["max_density_error"] = m_max_error;
+  const Json leaf = leaf_parameters();
+  for (auto it = leaf.begin(); it != leaf.end(); ++it) p[it.key()] = it.value();
+  return p;
+}
+
+template <int D>
+void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport& report) {
+  const Index n = s.fluid.size();
+  if (double(dt) != m_delta_dt) {
+    m_delta = pcisph_delta(m_gradient_sum, dt, s.mass, s.rho0);
+    m_delta_dt = dt;
+  }
+  const Real delta = Real(m_delta);
+  m_x_pred.resize(size_t(n));
+  m_v_pred.resize(size_t(n));
+  m_rho_pred.resize(size_t(n));
+  m_err.resize(size_t(n));
+  Real* p = s.fluid.p.data();
+  Vec<D>* a_p = this->m_a_pressure.data();
+  const Vec<D>* a_other = this->m_a_other.data();
+  const Vec<D>* x = s.fluid.x.data();
+  const Vec<D>* v = s.fluid.v.data();
+  parallel_for(n, [&](Index i) {
+    p[i] = 0;
+    a_p[i].setZero();
+  });
+  const Real inv_rho0 = Real(1) / s.rho0;
+  int it = 0;
+  double err_avg = 0;
+  while (true) {
+    parallel_for(n, [&](Index i) {
+      m_v_pred[i] = v[i] + dt * (a_other[i] + a_p[i]);
+      m_x_pred[i] = x[i] + dt * m_v_pred[i];
+    });
+    compute_density(s, m_x_pred.data(), m_rho_pred.data());
+    density_error(s, dt, m_err.data(), report);
+    const Real keep = assign_pressure() ? Real(0) : Real(1);
+    parallel_for(n, [&](Index i) { p[i] = std::max(Real(0), keep * p[i] + delta * m_err[i]); });
+    pressure_acceleration(s, x, m_rho_pred.data(), p, a_p);
+    ++it;
+    err_avg = deterministic_sum(n, [&](Index i) { return std::max(m_err[i], Real(0)) * inv_rho0; }) / std::max<Index>(n, 1);
+    if (it >= m_max_iterations) break;
+    if (it >= m_min_iterations && err_avg <= m_max_error) break;
+  }
+  // The density of this step's end is predicted by the last iteration; the shared rho keeps
+  // the start-of-step value (it is what the metrics measure).
+  report.iterations = it;
+  report.solver_error = err_avg;
+  report.max_iterations_hit = it >= m_max_iterations && err_avg > m_max_error;
+}
+
+template class PredictorCorrector<2>;
+template class PredictorCorrector<3>;
+template Real pcisph_gradient_sum<2>(const Kernel<2>&, Real);
+template Real pcisph_gradient_sum<3>(const Kernel<3>&, Real);
+
+}  // namespace sph

@@ -1,0 +1,84 @@
+#include "solvers/pcisph_splash.hpp"
+
+#include "common/sph_passes.hpp"
+#include "solvers/pcisph.hpp"
+
+namespace sph {
+
+namespace {
+
+enum class ErrorTerm { density, divergence, max };
+
+template <int D>
+class PcisphSplash final : public PredictorCorrector<D> {
+ public:
+  PcisphSplash(const Json& params, const State<D>& s) : PredictorCorrector<D>(params, s) {
+    const std::string e = params.at("error_term").get<std::string>();
+    m_term = e == "density" ? ErrorTerm::density : e == "divergence" ? ErrorTerm::divergence : ErrorTerm::max;
+    m_assign = params.at("pressure_update").get<std::string>() == "assign";
+  }
+  std::string name() const override { return "pcisph_splash"; }
+
+ protected:
+  Json leaf_parameters() const override {
+    const char* e = m_term == ErrorTerm::density ? "density" : m_term == ErrorTerm::divergence ? "divergence" : "max";
+    return {{"error_term", e}, {"pressure_update", m_assign ? "assign" : "accumulate"}};
+  }
+  bool assign_pressure() const override { return m_assign; }
+
+  void density_error(const State<D>& s, Real dt, Real* err, PressureReport& report) override {
+    const Index n = s.fluid.size();
+    if (m_term == ErrorTerm::density) {
+      density_deviation(this->m_rho_pred, s.rho0, err);
+      return;
+    }
+    const auto& K = s.kernel;
+    const Vec<D>* x = this->m_x_pred.data();
+    const Vec<D>* v = this->m_v_pred.data();
+    const Real* rho = this->m_rho_pred.data();
+    const Vec<D>* xb = s.boundary.x.data();
+    const Real* psi = s.boundary.psi.data();
+    const Real m = s.mass, rho0 = s.rho0;
+    const bool use_max = m_term == ErrorTerm::max;
+    m_from_div.resize(size_t(n));
+    parallel_for(n, [&](Index i) {
+      Real fluid = 0;
+      for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
+        fluid += (v[i] - v[j]).dot(K.gradW(xij, rij));
+      });
+      Real bnd = 0;
+      for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) {
+        bnd += psi[b] * v[i].dot(K.gradW(xib, rib));  // v_b = 0
+      });
+      const Real e_div = rho[i] / rho0 * dt * (m * fluid + bnd);  // [NLL24 eq. 18]
+      const Real e_den = rho[i] - rho0;
+      const bool div_wins = !use_max || e_div > e_den;
+      err[i] = div_wins ? e_div : e_den;  // [NLL24 eq. 19]
+      m_from_div[i] = div_wins ? 1 : 0;
+    });
+    report.divergence_fraction = n ? deterministic_sum(n, [&](Index i) { return m_from_div[i]; }) / n : 0.0;
+  }
+
+ private:
+  ErrorTerm m_term;
+  bool m_assign;
+  std::vector<unsigned char> m_from_div;
+};
+
+}  // namespace
+
+SolverInfo pcisph_splash_info() {
+  SolverInfo info;
+  info.name = "pcisph_splash";
+  info.description = "Improved-splash PCISPH (Niu, Lin, Li 2024): error term max(e_div, e_den)";
+  info.params = pcisph_common_params();
+  info.params.push_back({"error_term", ParamSpec::Kind::choice, "density-error term", Json("max"), 0, 0, false,
+                         {"density", "divergence", "max"}});
+  info.params.push_back({"pressure_update", ParamSpec::Kind::choice, "p += delta rho_err, or p = delta rho_err",
+                         Json("accumulate"), 0, 0, false, {"accumulate", "assign"}});
+  info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<PcisphSplash<2>>(p, s); };
+  info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<PcisphSplash<3>>(p, s); };
+  return info;
+}
+
+}  // namespace sph

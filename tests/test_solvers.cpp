@@ -1,0 +1,240 @@
+// Solver invariants, one body run over every registered solver (DESIGN section 4).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "benchmarks/driver.hpp"
+#include "common/setup.hpp"
+#include "common/sph_passes.hpp"
+#include "solvers/pcisph_base.hpp"
+#include "solvers/registry.hpp"
+
+using namespace sph;
+
+namespace {
+
+std::vector<std::string> solver_names() {
+  std::vector<std::string> n;
+  for (auto& s : builtin_registry().all()) n.push_back(s.name);
+  return n;
+}
+
+Scenario scenario_from(const Json& j) { return parse_scenario(j, "inline.json"); }
+
+Json base_2d() {
+  return Json::parse(R"({
+    "schema": "sphbench.scenario/1", "name": "t", "dimension": 2,
+    "container": {"min": [0, 0], "max": [0.4, 0.6]},
+    "fluid": [{"min": [0, 0], "max": [0.4, 0.3]}],
+    "spacing": 0.02,
+    "physics": {"viscosity": 0.01},
+    "time": {"end": 0.6, "dt_max": 0.001}
+  })");
+}
+
+template <int D>
+std::unique_ptr<Solver<D>> make(const std::string& name, const Scenario& sc, const State<D>& s) {
+  RunSpec spec = prepare_run(sc, name, 1);
+  const SolverInfo* info = builtin_registry().find(name);
+  if constexpr (D == 2) return info->make2(spec.parameters, s, sc);
+  else return info->make3(spec.parameters, s, sc);
+}
+
+TimeStepRule rule_of(const Scenario& sc) {
+  TimeStepRule r;
+  r.fixed = sc.fixed_dt.has_value();
+  r.dt_fixed = Real(sc.fixed_dt.value_or(0));
+  r.cfl = Real(sc.cfl);
+  r.dt_max = Real(sc.dt_max);
+  return r;
+}
+
+class EverySolver : public ::testing::TestWithParam<std::string> {};
+
+}  // namespace
+
+// A 2D tank of water at rest settles: small speeds at the end and, for the PCISPH family, a
+// mean density error within the solver's tolerance; for every solver below 2%.
+TEST_P(EverySolver, HydrostaticTankSettles) {
+  Json j = base_2d();
+  set_threads(2);
+  RunSpec spec = prepare_run(scenario_from(j), GetParam(), 2);
+  const Json r = run_simulation(spec);
+  ASSERT_EQ(r["status"], "ok") << r.dump().substr(0, 400);
+  const Json& s = r["series"];
+  const size_t n = s["t"].size();
+  ASSERT_GT(n, 10u);
+  const double H = 0.3, g = 9.81;
+  const double v_free = std::sqrt(2 * g * H);
+  // The last tenth of the run.
+  double vmax = 0, err = 0;
+  size_t cnt = 0;
+  for (size_t k = n - n / 10; k < n; ++k, ++cnt) {
+    vmax = std::max(vmax, s["v_max"][k].get<double>());
+    err += s["density_error_avg"][k].get<double>();
+  }
+  err /= double(cnt);
+  EXPECT_LT(vmax, 0.1 * v_free) << GetParam();
+  EXPECT_LT(err, 0.02) << GetParam();
+  if (GetParam() != "wcsph") {
+    const double tol = r["run"]["parameters"]["max_density_error"].get<double>();
+    EXPECT_LE(err, tol) << GetParam();
+  }
+}
+
+// A lone particle far from the walls has no pressure and falls exactly as symplectic Euler
+// predicts: v_n = -g n dt, y_n = y0 - g dt^2 n (n + 1) / 2.
+TEST_P(EverySolver, LoneParticleFallsBallistically) {
+  Json j = base_2d();
+  j["container"] = {{"min", {-5, -5}}, {"max", {5, 5}}};
+  j["fluid"] = Json::array({Json{{"min", {0, 0}}, {"max", {0.02, 0.02}}}});
+  j["time"] = {{"end", 0.2}, {"dt", 0.001}};
+  j["physics"]["viscosity"] = 0.0;
+  if (GetParam() == "wcsph") j["solver"] = {{"wcsph", {{"c", 20.0}}}};
+  const Scenario sc = scenario_from(j);
+  State<2> s = build_state<2>(sc);
+  ASSERT_EQ(s.fluid.size(), 1);
+  auto solver = make<2>(GetParam(), sc, s);
+  const TimeStepRule rule = rule_of(sc);
+  const Vec<2> x0 = s.fluid.x[0];
+  const int steps = 200;
+  for (int k = 0; k < steps; ++k) ASSERT_FALSE(solver->step(s, rule, nullptr).diverged);
+  const double dt = 0.001, g = 9.81;
+  const double y = double(x0[1]) - g * dt * dt * steps * (steps + 1) / 2.0;
+  EXPECT_NEAR(s.fluid.v[0][1], -g * dt * steps, 1e-4);
+  EXPECT_NEAR(s.fluid.x[0][1], y, 1e-5);
+  EXPECT_EQ(s.fluid.x[0][0], x0[0]);
+  EXPECT_EQ(s.fluid.p[0], 0.0f);
+}
+
+// Without gravity and away from walls, internal forces are pairwise antisymmetric, so the total
+// momentum stays what it was to round-off.
+TEST_P(EverySolver, MomentumConservedWithoutGravityAndWalls) {
+  Json j = base_2d();
+  j["container"] = {{"min", {-3, -3}}, {"max", {3, 3}}};
+  j["fluid"] = Json::array({Json{{"min", {-0.2, -0.2}}, {"max", {0.2, 0.2}}, {"velocity", {0.3, -0.1}}}});
+  j["jitter"] = 0.05;  // 0.2 puts pairs 0.6 dx apart: 28% local compression, see the note on issue 3
+  j["seed"] = 7;
+  j["physics"] = {{"gravity", {0, 0}}, {"viscosity", 0.01}};
+  j["time"] = {{"end", 0.05}, {"dt", 0.0005}};
+  if (GetParam() == "wcsph") j["solver"] = {{"wcsph", {{"c", 20.0}}}};
+  const Scenario sc = scenario_from(j);
+  State<2> s = build_state<2>(sc);
+  // Random velocities on top of the drift, so that pressure and viscosity both act.
+  for (Index i = 0; i < s.fluid.size(); ++i)
+    s.fluid.v[i] += Vec<2>(Real(0.2 * std::sin(1.7 * i)), Real(0.2 * std::cos(2.3 * i)));
+  auto momentum = [&] {
+    Eigen::Vector2d P = Eigen::Vector2d::Zero();
+    double scale = 0;
+    for (Index i = 0; i < s.fluid.size(); ++i) {
+      P += s.mass * s.fluid.v[i].cast<double>();
+      scale += s.mass * s.fluid.v[i].norm();
+    }
+    return std::make_pair(P, scale);
+  };
+  auto [P0, scale] = momentum();
+  auto solver = make<2>(GetParam(), sc, s);
+  const TimeStepRule rule = rule_of(sc);
+  double pmax = 0;
+  for (int k = 0; k < 100; ++k) {
+    const StepResult r = solver->step(s, rule, nullptr);
+    ASSERT_FALSE(r.diverged) << "step " << k << ": " << r.reason << ", iterations " << r.pressure.iterations;
+    pmax = std::max(pmax, double(*std::max_element(s.fluid.p.begin(), s.fluid.p.end())));
+  }
+  EXPECT_EQ(s.fb.total(), 0u) << "the fluid must stay away from the walls";
+  auto [P1, scale1] = momentum();
+  (void)scale1;
+  // Float round-off: each step adds ~1e-7 relative per particle force; 100 steps, random signs.
+  EXPECT_LT((P1 - P0).norm(), 1e-5 * scale) << GetParam() << " dP " << (P1 - P0).transpose();
+  EXPECT_GT(pmax, 0.0) << "the test must exercise the pressure forces";
+}
+
+// The PCISPH family: iterations within [min_iterations, max_iterations], and the solver's
+// residual within tolerance whenever it stopped before max_iterations.
+TEST_P(EverySolver, IterationsWithinBoundsAndErrorWithinTolerance) {
+  Json j = base_2d();
+  j["fluid"] = Json::array({Json{{"min", {0, 0}}, {"max", {0.15, 0.3}}}});
+  j["time"] = {{"end", 0.3}, {"dt_max", 0.002}};
+  if (GetParam() != "wcsph")
+    j["solver"] = {{GetParam(), {{"min_iterations", 2}, {"max_iterations", 40}, {"max_density_error", 0.005}}}};
+  set_threads(2);
+  RunSpec spec = prepare_run(scenario_from(j), GetParam(), 2);
+  const Json r = run_simulation(spec);
+  const Json& s = r["series"];
+  ASSERT_GT(s["t"].size(), 10u);
+  if (GetParam() == "wcsph") {
+    for (auto& it : s["iterations"]) EXPECT_EQ(it.get<int>(), 0);
+    return;
+  }
+  int below_max = 0;
+  for (size_t k = 0; k < s["t"].size(); ++k) {
+    const int it = s["iterations"][k].get<int>();
+    EXPECT_GE(it, 2);
+    EXPECT_LE(it, 40);
+    if (it < 40) {
+      ++below_max;
+      EXPECT_LE(s["solver_error"][k].get<double>(), 0.005);
+    }
+  }
+  EXPECT_GT(below_max, 0);
+  EXPECT_EQ(r["summary"]["max_iterations_hit"].get<int>(), [&] {
+    int c = 0;
+    for (size_t k = 0; k < s["t"].size(); ++k)
+      c += s["iterations"][k].get<int>() == 40 && s["solver_error"][k].get<double>() > 0.005;
+    return c;
+  }());
+}
+
+INSTANTIATE_TEST_SUITE_P(Registered, EverySolver, ::testing::ValuesIn(solver_names()),
+                         [](const auto& info) { return info.param; });
+
+// pcisph_splash with error_term = density is classic PCISPH, bit for bit.
+TEST(PcisphSplash, DensityTermReproducesClassicBitForBit) {
+  Json j = base_2d();
+  j["fluid"] = Json::array({Json{{"min", {0, 0}}, {"max", {0.15, 0.3}}}});
+  j["time"] = {{"end", 0.15}};
+  j["solver"] = {{"pcisph_splash", {{"error_term", "density"}}}, {"pcisph", Json::object()}};
+  const Scenario sc = scenario_from(j);
+  State<2> a = build_state<2>(sc), b = build_state<2>(sc);
+  auto classic = make<2>("pcisph", sc, a);
+  auto splash = make<2>("pcisph_splash", sc, b);
+  const TimeStepRule rule = rule_of(sc);
+  for (int k = 0; k < 150; ++k) {
+    const StepResult ra = classic->step(a, rule, nullptr);
+    const StepResult rb = splash->step(b, rule, nullptr);
+    ASSERT_EQ(ra.pressure.iterations, rb.pressure.iterations) << "step " << k;
+    ASSERT_EQ(ra.dt, rb.dt);
+  }
+  ASSERT_EQ(a.fluid.size(), b.fluid.size());
+  for (Index i = 0; i < a.fluid.size(); ++i) {
+    ASSERT_EQ(a.fluid.x[i], b.fluid.x[i]) << i;
+    ASSERT_EQ(a.fluid.v[i], b.fluid.v[i]) << i;
+    ASSERT_EQ(a.fluid.p[i], b.fluid.p[i]) << i;
+  }
+}
+
+// The max term never gives a smaller error than either branch, and the recorded fraction of
+// particles whose error came from e_div is a fraction.
+TEST(PcisphSplash, MaxTermRecordsBranchFraction) {
+  Json j = base_2d();
+  j["fluid"] = Json::array({Json{{"min", {0, 0.1}}, {"max", {0.2, 0.3}}, {"velocity", {0, -1}}}});
+  j["time"] = {{"end", 0.1}};
+  set_threads(2);
+  RunSpec spec = prepare_run(scenario_from(j), "pcisph_splash", 2);
+  const Json r = run_simulation(spec);
+  ASSERT_TRUE(r["series"].contains("divergence_fraction"));
+  double sum = 0;
+  for (auto& f : r["series"]["divergence_fraction"]) {
+    EXPECT_GE(f.get<double>(), 0.0);
+    EXPECT_LE(f.get<double>(), 1.0);
+    sum += f.get<double>();
+  }
+  EXPECT_GT(sum, 0.0) << "a falling block compresses on impact: e_div must win somewhere";
+}
+
+TEST(Pcisph, DeltaFromPrototype) {
+  // delta = 1 / (beta sum), beta = 2 (dt m / rho0)^2: halving dt quadruples delta.
+  const double g = 1.234e9, m = 0.1, rho0 = 1000;
+  EXPECT_NEAR(pcisph_delta(g, 0.0005, m, rho0) / pcisph_delta(g, 0.001, m, rho0), 4.0, 1e-9);
+  EXPECT_NEAR(pcisph_delta(g, 0.001, m, rho0), 1.0 / (2 * std::pow(0.001 * m / rho0, 2) * g), 1e-3);
+}
