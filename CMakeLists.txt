@@ -47,11 +47,14 @@ add_custom_target(sphbench_git_info
   BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/git_info.hpp
   COMMENT "Recording the git commit")
 
+if(SPHBENCH_BUILD_TESTS)
+  enable_testing()
+endif()
+
 add_subdirectory(common)
 add_subdirectory(solvers)
 add_subdirectory(benchmarks)
 
 if(SPHBENCH_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
