@@ -185,6 +185,8 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
   return s;
 }
 
+}  // namespace
+
 TimeStepRule time_rule(const Scenario& sc) {
   TimeStepRule rule;
   rule.fixed = sc.fixed_dt.has_value();
@@ -193,6 +195,8 @@ TimeStepRule time_rule(const Scenario& sc) {
   rule.dt_max = Real(sc.dt_max);
   return rule;
 }
+
+namespace {
 
 template <int D>
 std::unique_ptr<Solver<D>> make_solver(const RunSpec& spec, const State<D>& s) {

@@ -32,6 +32,9 @@ Json run_simulation(const RunSpec& spec);
 // What the scenario resolves to (spacing, counts, mass, dt, solver parameters), without running.
 Json describe_run(const RunSpec& spec);
 
+// The scenario's time-step rule (fixed dt, or CFL with dt_max).
+TimeStepRule time_rule(const Scenario& sc);
+
 // Sets OpenMP's thread count; throws InputError for a count outside [1, 1024].
 void set_threads(int threads);
 

@@ -346,12 +346,10 @@ TEST(Kernel, CubicSplineContinuousAtHalf) {
 }
 
 // The header promises W = 0 for r >= h, and the neighbour search includes pairs at exactly
-// r = h (|xij|^2 <= h^2), so W(h) and gradW at r = h should be exactly zero. They are not for
-// about one support radius in eight: q = r * inv_h rounds to 0.99999994 when inv_h = 1/h rounds
-// down, and W(h) is then ~1e-22 sigma instead of 0 (negligible physically, but a broken
-// contract). Disabled so the suite stays green until kernel.hpp compares r with h directly;
-// run with --gtest_also_run_disabled_tests to reproduce.
-TEST(Kernel, DISABLED_ZeroAtExactlyTheSupportRadius) {
+// r = h (|xij|^2 <= h^2), so W(h) and gradW at r = h must be exactly zero. Computing
+// q = r * inv_h rounds to 0.99999994 for about one support radius in eight (inv_h = 1/h rounded
+// down); kernel.hpp therefore compares r with h directly. These radii were failing cases.
+TEST(Kernel, ZeroAtExactlyTheSupportRadius) {
   for (Real h : {Real(0.1), Real(0.025), Real(1.46841216), Real(3.96827769), Real(5.2459569)})
     for (auto t : kernel_types) {
       const Kernel<2> K2(t, h);

@@ -40,14 +40,6 @@ std::unique_ptr<Solver<D>> make(const std::string& name, const Scenario& sc, con
   else return info->make3(spec.parameters, s, sc);
 }
 
-TimeStepRule rule_of(const Scenario& sc) {
-  TimeStepRule r;
-  r.fixed = sc.fixed_dt.has_value();
-  r.dt_fixed = Real(sc.fixed_dt.value_or(0));
-  r.cfl = Real(sc.cfl);
-  r.dt_max = Real(sc.dt_max);
-  return r;
-}
 
 class EverySolver : public ::testing::TestWithParam<std::string> {};
 
@@ -95,7 +87,7 @@ TEST_P(EverySolver, LoneParticleFallsBallistically) {
   State<2> s = build_state<2>(sc);
   ASSERT_EQ(s.fluid.size(), 1);
   auto solver = make<2>(GetParam(), sc, s);
-  const TimeStepRule rule = rule_of(sc);
+  const TimeStepRule rule = time_rule(sc);
   const Vec<2> x0 = s.fluid.x[0];
   const int steps = 200;
   for (int k = 0; k < steps; ++k) ASSERT_FALSE(solver->step(s, rule, nullptr).diverged);
@@ -134,7 +126,7 @@ TEST_P(EverySolver, MomentumConservedWithoutGravityAndWalls) {
   };
   auto [P0, scale] = momentum();
   auto solver = make<2>(GetParam(), sc, s);
-  const TimeStepRule rule = rule_of(sc);
+  const TimeStepRule rule = time_rule(sc);
   double pmax = 0;
   for (int k = 0; k < 100; ++k) {
     const StepResult r = solver->step(s, rule, nullptr);
@@ -198,7 +190,7 @@ TEST(PcisphSplash, DensityTermReproducesClassicBitForBit) {
   State<2> a = build_state<2>(sc), b = build_state<2>(sc);
   auto classic = make<2>("pcisph", sc, a);
   auto splash = make<2>("pcisph_splash", sc, b);
-  const TimeStepRule rule = rule_of(sc);
+  const TimeStepRule rule = time_rule(sc);
   for (int k = 0; k < 150; ++k) {
     const StepResult ra = classic->step(a, rule, nullptr);
     const StepResult rb = splash->step(b, rule, nullptr);
