@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <sstream>
 
 #include "common/metrics.hpp"
@@ -36,9 +37,10 @@ struct StepRow {
 template <int D>
 class Recorder final : public StepObserver<D> {
  public:
-  explicit Recorder(std::vector<Vec<D>> probes) : m_probes(std::move(probes)) {}
+  Recorder(std::vector<Vec<D>> probes, std::optional<FrontGauge> front)
+      : m_probes(std::move(probes)), m_front(front) {}
   void observe(const State<D>& s, const DensityErrors& e) override {
-    m_pending = measure_state(s, m_probes, e);
+    m_pending = measure_state(s, m_probes, e, m_front ? &*m_front : nullptr);
     m_has_pending = true;
   }
   void add(const StepResult& r, double t_start) {
@@ -61,6 +63,7 @@ class Recorder final : public StepObserver<D> {
 
  private:
   std::vector<Vec<D>> m_probes;
+  std::optional<FrontGauge> m_front;
   StepMetrics m_pending;
   bool m_has_pending = false;
 };
@@ -159,9 +162,11 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
                         "potential_energy", "v_max", "step_wall_s"};
   for (auto k : keys) s[k] = Json::array();
   s["probe_pressure"] = Json::array();
-  bool has_div = false;
+  bool has_div = false, has_front = false;
   for (auto* r : m) has_div |= r->divergence_fraction >= 0;
+  for (auto* r : m) has_front |= r->m.has_front;
   if (has_div) s["divergence_fraction"] = Json::array();
+  if (has_front) s["front_x"] = Json::array(), s["column_height"] = Json::array();
   for (size_t k = 0; k < m.size(); k += stride) {
     const StepRow& r = *m[k];
     s["t"].push_back(r.t_start);
@@ -179,6 +184,7 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
     s["step_wall_s"].push_back(r.seconds.solver());
     s["probe_pressure"].push_back(r.m.probe_pressure);
     if (has_div) s["divergence_fraction"].push_back(r.divergence_fraction);
+    if (has_front) s["front_x"].push_back(r.m.front_x), s["column_height"].push_back(r.m.column_height);
   }
   s["stride"] = stride;
   (void)probes;
@@ -229,6 +235,13 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   t["dt"] = sc.fixed_dt ? Json(*sc.fixed_dt) : Json("cfl");
   r["time"] = t;
   r["measure"] = {{"samples", sc.samples}, {"every", sc.every}, {"probes", sc.probes}, {"snapshots", sc.snapshots}};
+  if (sc.front) r["measure"]["front"] = {{"axis", sc.front->axis}, {"wall", sc.front->wall}};
+  // The geometry, so that a reader can relate the measurements to it (e.g. the column width).
+  r["container"] = {{"min", sc.container.min}, {"max", sc.container.max}};
+  r["obstacles"] = Json::array();
+  for (auto& b : sc.obstacles) r["obstacles"].push_back({{"min", b.min}, {"max", b.max}});
+  r["fluid"] = Json::array();
+  for (auto& b : sc.fluid) r["fluid"].push_back({{"min", b.min}, {"max", b.max}, {"velocity", b.velocity}});
   return r;
 }
 
@@ -242,15 +255,17 @@ std::string snapshot_path(const std::string& out, double t) {
 
 class Progress {
  public:
-  explicit Progress(const RunSpec& spec) : m_on(spec.progress), m_label(spec.progress_label), m_tty(::isatty(2)) {}
+  explicit Progress(const RunSpec& spec)
+      : m_on(spec.progress), m_label(spec.progress_label), m_suffix(spec.progress_suffix), m_tty(::isatty(2)) {}
   void update(double t, double t_end, long long steps, double solver_wall, double elapsed, bool force = false) {
     if (!m_on) return;
     const double interval = m_tty ? 0.25 : 10.0;
     if (!force && elapsed - m_last < interval) return;
     m_last = elapsed;
     const double left = t > 0 ? elapsed * (t_end - t) / t : 0;
-    std::fprintf(stderr, "%s%s t = %.3f / %.3f s, step %lld, %.1f fps, %.0f s left%s", m_tty ? "\r\033[K" : "",
-                 m_label.c_str(), t, t_end, steps, solver_wall > 0 ? steps / solver_wall : 0.0, left, m_tty ? "" : "\n");
+    std::fprintf(stderr, "%s%s t = %.3f / %.3f s, step %lld, %.1f fps, %.0f s left%s%s", m_tty ? "\r\033[K" : "",
+                 m_label.c_str(), t, t_end, steps, solver_wall > 0 ? steps / solver_wall : 0.0, left, m_suffix.c_str(),
+                 m_tty ? "" : "\n");
     std::fflush(stderr);
   }
   void done() {
@@ -259,7 +274,7 @@ class Progress {
 
  private:
   bool m_on;
-  std::string m_label;
+  std::string m_label, m_suffix;
   bool m_tty;
   double m_last = -1e9;
 };
@@ -277,7 +292,9 @@ Json run_dim(const RunSpec& spec) {
                             s.prototype_neighbours);
   std::vector<Vec<D>> probes;
   for (auto& p : sc.probes) probes.push_back(to_vec<D>(p));
-  Recorder<D> rec(probes);
+  std::optional<FrontGauge> front;
+  if (sc.front) front = FrontGauge{sc.front->axis, sc.front->wall};
+  Recorder<D> rec(probes, front);
   const TimeStepRule rule = time_rule(sc);
   Progress progress(spec);
   using Clock = std::chrono::steady_clock;
@@ -302,6 +319,7 @@ Json run_dim(const RunSpec& spec) {
   };
   write_snapshots(false);
   while (s.t < sc.t_end - 1e-12) {
+    if (spec.stop && spec.stop->load()) throw Interrupted{spec.stop->load()};
     const double t_start = s.t;
     const bool measured = s.step % sc.every == 0;
     const StepResult r = solver->step(s, rule, measured ? &rec : nullptr);

@@ -2,6 +2,7 @@
 // Running one scenario with one solver to a result document (sphbench.result/1), shared by
 // `sphbench run`, `sphbench check` and the tests. Everything that can be wrong with the input
 // is checked by prepare() before anything runs or is written.
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <string>
@@ -20,6 +21,14 @@ struct RunSpec {
   std::string out;            // result file ("" : none)
   bool progress = false;      // progress line on standard error
   std::string progress_label; // prefix of the progress line
+  std::string progress_suffix; // appended to the progress line (e.g. the matrix's time left)
+  const std::atomic<int>* stop = nullptr;  // non-zero: abandon the run (a signal arrived)
+};
+
+// Thrown by run_simulation when *spec.stop became non-zero; nothing has been written for the run
+// except snapshots already taken.
+struct Interrupted {
+  int signal;
 };
 
 // Chooses the solver, resolves its parameters and checks every solver block. Throws InputError.

@@ -1,5 +1,6 @@
 // sphbench: runs SPH pressure solvers on scenario files and writes versioned JSON results.
 //   sphbench run SCENARIO [--solver S] [--set key=value]... [--threads T] [--out FILE]
+//   sphbench matrix MATRIX [--out-dir DIR] [--resume] [--shard I/N] [--threads T]
 //   sphbench list
 //   sphbench check FILE [--solver S] [--set key=value]...
 // Bad input: one line on standard error, exit status 2, nothing written.
@@ -10,7 +11,10 @@
 #include <filesystem>
 #include <iostream>
 
+#include <csignal>
+
 #include "benchmarks/driver.hpp"
+#include "benchmarks/matrix.hpp"
 #include "common/result_io.hpp"
 
 #ifndef SPHBENCH_SOURCE_DIR
@@ -21,6 +25,17 @@ namespace fs = std::filesystem;
 using namespace sph;
 
 namespace {
+
+std::atomic<int> g_stop{0};
+extern "C" void on_signal(int sig) { g_stop.store(sig); }
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+}
 
 std::string default_out(const RunSpec& spec) {
   return "results/runs/" + spec.scenario.name + "-" + spec.solver + ".json";
@@ -34,7 +49,14 @@ int cmd_run(const std::string& file, const std::string& solver, const std::vecto
   check_writable(spec.out, "--out");
   spec.progress = !quiet;
   spec.progress_label = spec.scenario.name + " [" + spec.solver + "]";
-  const Json result = run_simulation(spec);
+  spec.stop = &g_stop;
+  Json result;
+  try {
+    result = run_simulation(spec);
+  } catch (const Interrupted& i) {
+    std::fprintf(stderr, "\nsphbench: interrupted by signal %d; no result written\n", i.signal);
+    return 128 + i.signal;
+  }
   write_json_atomic(spec.out, result);
   const Json& sum = result["summary"];
   std::printf("%s %s: status %s, %lld steps, sim_time %.4g s, %.1f fps, density_error_avg %.5f, iterations_avg %.2f\n",
@@ -45,6 +67,22 @@ int cmd_run(const std::string& file, const std::string& solver, const std::vecto
     std::printf("  reason: %s (at t = %.4g s)\n", result["reason"].get<std::string>().c_str(), result["failed_at"].get<double>());
   std::printf("result: %s\n", spec.out.c_str());
   return 0;
+}
+
+int cmd_matrix(const std::string& file, const std::string& out_dir, bool resume, const std::string& shard, int threads,
+               bool threads_given, bool quiet) {
+  const auto [i, n] = shard.empty() ? std::pair<int, int>{1, 1} : parse_shard(shard);
+  if (threads_given && (threads < 1 || threads > 1024))
+    throw InputError("--threads", "", "expected an integer in [1, 1024], got " + std::to_string(threads));
+  const Matrix m = load_matrix(file, threads_given ? threads : 0);
+  MatrixOptions o;
+  o.out_dir = out_dir.empty() ? "results/matrix/" + m.name : out_dir;
+  o.resume = resume;
+  o.shard = i;
+  o.shards = n;
+  o.progress = !quiet;
+  o.stop = &g_stop;
+  return run_matrix(m, o);
 }
 
 int cmd_list() {
@@ -79,6 +117,16 @@ int cmd_list() {
 int cmd_check(const std::string& file, const std::string& solver, const std::vector<std::string>& sets) {
   const Json doc = load_json_file(file);
   const std::string schema = doc.is_object() && doc.contains("schema") && doc["schema"].is_string() ? doc["schema"].get<std::string>() : "";
+  if (schema.rfind("sphbench.matrix/", 0) == 0) {
+    const Matrix m = load_matrix(file, 0);
+    std::printf("%s: valid %s, %zu cells\n", file.c_str(), matrix_schema, m.cells.size());
+    for (auto& c : m.cells)
+      std::printf("  %3d %s: %s, %s, %lld fluid particles target, threads %d, seed %llu\n", c.index, c.id.c_str(),
+                  c.scenario_file.c_str(), c.spec.solver.c_str(),
+                  c.spec.scenario.particles.value_or(c.spec.scenario.lattice_count(c.spec.scenario.resolved_spacing())),
+                  c.spec.threads, c.spec.scenario.seed);
+    return 0;
+  }
   if (schema.rfind("sphbench.scenario/", 0) != 0)
     throw InputError(file, "/schema", std::string("expected \"") + scenario_schema + "\" (a scenario file), got " +
                                           (doc.is_object() && doc.contains("schema") ? describe(doc["schema"]) : std::string("none")));
@@ -133,10 +181,20 @@ int main(int argc, char** argv) {
   run->add_option("--out", out, "result file (default results/runs/<scenario>-<solver>.json)");
   run->add_flag("--quiet", quiet, "no progress line on standard error");
 
+  std::string out_dir, shard;
+  bool resume = false;
+  auto* matrix = app.add_subcommand("matrix", "Run every cell of a scenario matrix: one result per cell and an index matrix.json");
+  matrix->add_option("MATRIX", file, "matrix file (sphbench.matrix/1)")->required();
+  matrix->add_option("--out-dir", out_dir, "folder for the cells' results and matrix.json (default results/matrix/<matrix name>)");
+  matrix->add_flag("--resume", resume, "run only the cells without a whole result in the folder");
+  matrix->add_option("--shard", shard, "run slice I of N (I/N, 1 <= I <= N): cells whose index % N == I - 1");
+  matrix->add_option("--threads", threads, "OpenMP threads for every cell, replacing the matrix's threads axis");
+  matrix->add_flag("--quiet", quiet, "no progress line on standard error");
+
   auto* list = app.add_subcommand("list", "List solvers with their parameters and defaults, and the bundled scenarios");
 
-  auto* check = app.add_subcommand("check", "Validate a scenario file and print what it resolves to (spacing, counts, dt)");
-  check->add_option("FILE", file, "scenario file")->required();
+  auto* check = app.add_subcommand("check", "Validate a scenario or matrix file and print what it resolves to (spacing, counts, dt; a matrix's cells)");
+  check->add_option("FILE", file, "scenario file (sphbench.scenario/1) or matrix file (sphbench.matrix/1)")->required();
   check->add_option("--solver", solver, "describe only this solver (default: every registered solver)");
   check->add_option("--set", sets, "override a scenario value by dotted path, as for run");
 
@@ -156,7 +214,13 @@ int main(int argc, char** argv) {
     for (auto* sub : {run, check})
       if (*sub && sub->count("--solver") && solver.empty()) throw InputError("--solver", "", "expected a solver name, got an empty one");
     if (*run && run->count("--out") && out.empty()) throw InputError("--out", "", "expected a file path, got an empty one");
+    install_signal_handlers();
     if (*run) return cmd_run(file, solver, sets, threads, out, quiet);
+    if (*matrix) {
+      if (matrix->count("--out-dir") && out_dir.empty()) throw InputError("--out-dir", "", "expected a folder, got an empty one");
+      if (matrix->count("--shard") && shard.empty()) throw InputError("--shard", "", "expected I/N, got an empty value");
+      return cmd_matrix(file, out_dir, resume, shard, threads, matrix->count("--threads") > 0, quiet);
+    }
     if (*list) return cmd_list();
     if (*check) return cmd_check(file, solver, sets);
   } catch (const InputError& e) {
