@@ -141,6 +141,7 @@ Json windows(const std::vector<StepRow>& rows, double t_end, int samples) {
     j["t_start"] = a;
     j["t_end"] = b;
     j["steps"] = n;
+    j["measured_steps"] = nm;  // 0: the window's density error and splash are not measured
     j["fps"] = safe_div(double(n), wall);
     j["density_error_avg"] = nm ? de / double(nm) : 0.0;
     j["density_error_max"] = dm;
