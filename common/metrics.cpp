@@ -1,6 +1,7 @@
 #include "common/metrics.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "common/parallel.hpp"
@@ -26,8 +27,40 @@ template <int D>
 double splash_fraction(const State<D>& s) {
   const Index n = s.fluid.size();
   if (n == 0) return 0;
-  const double limit = 0.25 * s.prototype_neighbours;
-  return deterministic_sum(n, [&](Index i) { return double(s.ff.count(i) + s.fb.count(i)) < limit ? 1.0 : 0.0; }) / n;
+  return deterministic_sum(n, [&](Index i) { return is_connected(s, i) ? 0.0 : 1.0; }) / n;
+}
+
+template <int D>
+double front_position(const State<D>& s, const FrontGauge& g) {
+  const double none = -std::numeric_limits<double>::infinity();
+  const double x = parallel_max(
+      s.fluid.size(), [&](Index i) { return is_connected(s, i) ? double(s.fluid.x[i][g.axis]) : none; }, none);
+  return x == none ? g.wall : x;  // a maximum: the same for any order and thread count
+}
+
+template <int D>
+double column_height(const State<D>& s, const FrontGauge& g) {
+  const double gn = double(s.gravity.norm());
+  if (!(gn > 0)) return 0.0;
+  const Eigen::Matrix<double, D, 1> up = -s.gravity.template cast<double>() / gn;
+  // The container's lowest corner along up.
+  double floor = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < (1 << D); ++c) {
+    double h = 0;
+    for (int d = 0; d < D; ++d) h += up[d] * double((c >> d) & 1 ? s.container.max[d] : s.container.min[d]);
+    floor = std::min(floor, h);
+  }
+  const double near = 2.0 * double(s.dx);
+  const double none = -std::numeric_limits<double>::infinity();
+  const double top = parallel_max(
+      s.fluid.size(),
+      [&](Index i) {
+        const Vec<D>& x = s.fluid.x[i];
+        if (std::abs(double(x[g.axis]) - g.wall) > near || !is_connected(s, i)) return none;
+        return up.dot(x.template cast<double>());
+      },
+      none);
+  return top == none ? 0.0 : top - floor;
 }
 
 template <int D>
@@ -89,7 +122,8 @@ std::string density_divergence(const State<D>& s, const DensityErrors& e) {
 }
 
 template <int D>
-StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, const DensityErrors& e) {
+StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, const DensityErrors& e,
+                          const FrontGauge* front) {
   StepMetrics m;
   m.density = e;
   m.splash_fraction = splash_fraction(s);
@@ -97,6 +131,11 @@ StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, 
   m.potential_energy = potential_energy(s);
   m.v_max = max_speed(s);
   for (auto& p : probes) m.probe_pressure.push_back(probe_pressure(s, p));
+  if (front) {
+    m.has_front = true;
+    m.front_x = front_position(s, *front);
+    m.column_height = column_height(s, *front);
+  }
   return m;
 }
 
@@ -106,9 +145,12 @@ StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, 
   template double kinetic_energy<D>(const State<D>&);                                          \
   template double potential_energy<D>(const State<D>&);                                        \
   template double probe_pressure<D>(const State<D>&, const Vec<D>&);                           \
+  template double front_position<D>(const State<D>&, const FrontGauge&);                       \
+  template double column_height<D>(const State<D>&, const FrontGauge&);                        \
   template std::string position_divergence<D>(const State<D>&);                                \
   template std::string density_divergence<D>(const State<D>&, const DensityErrors&);           \
-  template StepMetrics measure_state<D>(const State<D>&, const std::vector<Vec<D>>&, const DensityErrors&);
+  template StepMetrics measure_state<D>(const State<D>&, const std::vector<Vec<D>>&, const DensityErrors&, \
+                                        const FrontGauge*);
 SPH_INSTANTIATE(2)
 SPH_INSTANTIATE(3)
 #undef SPH_INSTANTIATE

@@ -33,6 +33,30 @@ double kinetic_energy(const State<D>& s);
 template <int D>
 double potential_energy(const State<D>& s);
 
+// Whether fluid particle i is connected to the fluid: its neighbour count (fluid and boundary)
+// is at least a quarter of the prototype's, the complement of the splash rule.
+template <int D>
+inline bool is_connected(const State<D>& s, Index i) {
+  return !(double(s.ff.count(i) + s.fb.count(i)) < 0.25 * s.prototype_neighbours);
+}
+
+// Where the surge front and the column are measured (scenario key measure.front): the front
+// runs along `axis` away from a back wall at coordinate `wall` on that axis [m].
+struct FrontGauge {
+  int axis = 0;
+  double wall = 0;
+};
+
+// Largest coordinate along g.axis among connected fluid particles (their centres) [m]; g.wall
+// when there is none.
+template <int D>
+double front_position(const State<D>& s, const FrontGauge& g);
+// Largest height along -gravity, above the container's lowest corner, among connected fluid
+// particles within 2 dx of the back wall (|x_axis - wall| <= 2 dx) [m]; 0 when there is none
+// or gravity is zero.
+template <int D>
+double column_height(const State<D>& s, const FrontGauge& g);
+
 // Shepard-normalised SPH interpolation of the fluid pressure at x: 0 where no fluid is near.
 template <int D>
 double probe_pressure(const State<D>& s, const Vec<D>& x);
@@ -50,9 +74,14 @@ struct StepMetrics {
   double potential_energy = 0;
   double v_max = 0;
   std::vector<double> probe_pressure;
+  bool has_front = false;    // front_x and column_height measured (a FrontGauge was given)
+  double front_x = 0;        // front_position [m]
+  double column_height = 0;  // column_height [m]
 };
 
+// Every metric of one step; the front and column only when `front` is given.
 template <int D>
-StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, const DensityErrors& e);
+StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, const DensityErrors& e,
+                          const FrontGauge* front = nullptr);
 
 }  // namespace sph

@@ -208,6 +208,19 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
       }
     }
     if (m->has("snapshots")) s.snapshots = m->number_array("snapshots", 0.0, s.t_end);
+    if (auto f = m->optional_object("front")) {
+      FrontSpec fs;
+      fs.axis = int(f->integer("axis", 0, D - 1));
+      const double lo = s.container.min[size_t(fs.axis)], hi = s.container.max[size_t(fs.axis)];
+      fs.wall = f->number("wall", -inf, inf);
+      if (fs.wall < lo || fs.wall > hi)
+        f->fail("wall", "expected the back wall's coordinate within the container on axis " + std::to_string(fs.axis) +
+                            ", [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(fs.wall));
+      double g2 = 0;
+      for (double g : s.gravity) g2 += g * g;
+      if (!(g2 > 0)) f->fail("", "expected a non-zero physics.gravity: the column height is measured along -gravity");
+      s.front = fs;
+    }
   }
   reader.finish();
   return s;

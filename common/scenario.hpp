@@ -28,6 +28,13 @@ inline long long lattice_points(double size, double dx) {
   return std::max(1LL, (long long)std::min(1e12, std::floor(size / dx + 1e-6)));
 }
 
+// measure.front: the surge front runs along `axis` away from a back wall at coordinate `wall`
+// on that axis [m]; the front and column metrics (common/metrics.hpp) are measured when given.
+struct FrontSpec {
+  int axis = 0;
+  double wall = 0;
+};
+
 struct Scenario {
   std::string file;  // path it was loaded from ("" when built in memory)
   std::string name, description;
@@ -53,6 +60,7 @@ struct Scenario {
   int every = 1;
   std::vector<std::vector<double>> probes;
   std::vector<double> snapshots;
+  std::optional<FrontSpec> front;  // measure.front
   Json source;  // the document after --set overrides, for the record
 
   // Fluid volume (area in 2D) after removing the obstacles' overlap is not subtracted: the sum of
