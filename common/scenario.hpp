@@ -23,9 +23,13 @@ struct BoxSpec {
 };
 
 // Lattice points along one box axis at spacing dx: as many whole spacings as fit (never
-// overhanging the box by more than a rounding error), at least one.
+// overhanging the box by more than a rounding error), at least one. The tolerance is relative:
+// setup.cpp passes sizes and spacings that went through Real (float), whose rounding moves
+// size / dx by up to ~2e-7 of itself (0.1143 m / (0.1143 m / 80) gives 79.9999987 in float);
+// an absolute 1e-6 lost a whole row there, and the fluid box was then filled one row short.
 inline long long lattice_points(double size, double dx) {
-  return std::max(1LL, (long long)std::min(1e12, std::floor(size / dx + 1e-6)));
+  const double q = size / dx;
+  return std::max(1LL, (long long)std::min(1e12, std::floor(q + 1e-6 * (1 + q))));
 }
 
 // measure.front: the surge front runs along `axis` away from a back wall at coordinate `wall`
