@@ -1,0 +1,297 @@
+#!/usr/bin/python3
+"""Compares sphbench results with experiment and with the analytic solution.
+
+    /usr/bin/python3 scripts/validate_front.py [--json] [--data CSV] RESULT.json...
+
+Two kinds of result are recognised from their `run` block:
+
+- Dam break (the scenario has `measure.front`, so the series have `front_x`): the surge front
+  against Martin & Moyce (1952), Table 2 (data/martin_moyce_1952_front.csv), in its
+  dimensionless variables T = t sqrt(2 g / a) and Z = x_front / a, where a is the fluid's
+  initial width along the front axis (from `run.fluid`) and x_front is measured from the back
+  wall (`run.measure.front.wall`). The simulated Z(T) is interpolated linearly at the table's T
+  and the relative deviation (Z_sim - Z_exp) / Z_exp is summarised over all of the table's
+  points (RMS and largest magnitude), once with the simulated T as is and once shifted by
+  +0.175 (the gate-release lag several studies correct for: Z_sim is read at T - 0.175, and
+  before the release, T - 0.175 < 0, the column is where it started).
+  The front is the fluid's edge: `front_x` is the centre of the outermost connected particle,
+  and a particle stands for a cell dx wide, so the edge lies dx/2 beyond it (the lattice of a
+  column of width a = n dx has its outer centres at dx/2 and a - dx/2). With this, Z(0) = 1
+  exactly at every resolution, as in the table.
+- Hydrostatic tank (no front; the fluid fills the container wall to wall across gravity, at
+  rest, no obstacles, pressure probes): the probe pressures averaged over the last fifth of the
+  run (t >= 0.8 sim_time) against rho0 |g| (H - y), y the probe's height above the floor and H
+  the initial depth. Reported: the RMS over the probes of the relative error; the bottom error,
+  the lowest probe (the mean of the probes at the lowest height, when a line of them lies on the
+  floor) against rho0 |g| (H - y) there: rho0 |g| H for probes on the floor; the bundled tanks'
+  lowest probe is at the first particle row, dx/2 above it; and the floor error, the probes'
+  least-squares line extrapolated to the floor against rho0 |g| H (when they are at two heights
+  or more).
+
+Prints a table per kind, or with --json one JSON document {"schema": "sphbench.validation/1",
+"front": [...], "hydrostatic": [...], "skipped": [...]} for a report to include. Exits 0 when
+every file was compared, 1 when some could not be (another kind of result, a run that stopped
+before the table's last T), 2 on bad usage or an unreadable file. Judging the deviations is the
+tests' business (tests/test_validation.*), not this script's.
+
+Reads results only; never runs a simulation. Debian's /usr/bin/python3, standard library only.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+DEFAULT_DATA = os.path.join(ROOT, "data", "martin_moyce_1952_front.csv")
+SHIFT = 0.175          # T shift of the gate-release lag
+LAST_FRACTION = 0.2    # hydrostatic: average over the last fifth of the run
+RESULT_SCHEMA = "sphbench.result/1"
+
+
+class Skip(Exception):
+    """The result cannot be compared (with the reason)."""
+
+
+def load_table(path):
+    """(T, Z) pairs of the experiment's CSV; '#' lines are comments, then a header 'T,Z'."""
+    with open(path, encoding="utf-8") as f:
+        rows = [line for line in f if line.strip() and not line.lstrip().startswith("#")]
+    reader = csv.DictReader(rows)
+    if reader.fieldnames is None or [n.strip() for n in reader.fieldnames] != ["T", "Z"]:
+        raise ValueError(f"{path}: expected a header 'T,Z' after the comments")
+    table = [(float(r["T"]), float(r["Z"])) for r in reader]
+    if not table:
+        raise ValueError(f"{path}: no data rows")
+    return table
+
+
+def interpolate(xs, ys, x):
+    """Linear interpolation of increasing xs; below xs[0] the first value; None above xs[-1]."""
+    if x <= xs[0]:
+        return ys[0]
+    if x > xs[-1]:
+        return None
+    lo, hi = 0, len(xs) - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    if xs[hi] == xs[lo]:
+        return ys[hi]
+    w = (x - xs[lo]) / (xs[hi] - xs[lo])
+    return ys[lo] + w * (ys[hi] - ys[lo])
+
+
+def deviation_summary(points, key):
+    """RMS and largest-magnitude relative deviation of points[k][key] from Z_exp."""
+    rel = [(p[key] - p["Z_exp"]) / p["Z_exp"] for p in points]
+    rms = math.sqrt(sum(r * r for r in rel) / len(rel))
+    k = max(range(len(rel)), key=lambda i: abs(rel[i]))
+    return {"rms": rms, "max_abs": abs(rel[k]), "max_signed": rel[k], "max_at_T": points[k]["T"]}
+
+
+def _gravity(run):
+    g = run["physics"]["gravity"]
+    gn = math.sqrt(sum(c * c for c in g))
+    if not gn > 0:
+        raise Skip("gravity is zero")
+    return g, gn
+
+
+def _identity(path, result):
+    run = result["run"]
+    return {"file": path, "scenario": run["scenario"]["name"], "solver": run["solver"],
+            "dimension": run["dimension"], "spacing": run["spacing"], "fluid_particles": run["fluid_particles"],
+            "status": result["status"]}
+
+
+def front_comparison(path, result, table, shift=SHIFT):
+    run, series = result["run"], result["series"]
+    front = run["measure"]["front"]
+    if "front_x" not in series:
+        raise Skip("the series have no front_x")
+    axis, wall = front["axis"], front["wall"]
+    _, gn = _gravity(run)
+    lo = min(b["min"][axis] for b in run["fluid"])
+    hi = max(b["max"][axis] for b in run["fluid"])
+    a = hi - lo
+    dx = run["spacing"]
+    scale = math.sqrt(2 * gn / a)
+    t, x = series["t"], series["front_x"]
+    if not t:
+        raise Skip("the series are empty")
+    T = [ti * scale for ti in t]
+    Z = [(xi + 0.5 * dx - wall) / a for xi in x]
+    t_needed = max(Te for Te, _ in table)
+    if T[-1] < t_needed - shift:
+        raise Skip(f"the run ends at T = {T[-1]:.3f}, before the table's T = {t_needed:.2f} "
+                   f"(even shifted by {shift}); status {result['status']}")
+    points = []
+    for Te, Ze in table:
+        p = {"T": Te, "Z_exp": Ze, "Z_sim": interpolate(T, Z, Te), "Z_sim_shifted": interpolate(T, Z, Te - shift)}
+        points.append(p)
+    out = _identity(path, result)
+    complete = all(p["Z_sim"] is not None for p in points)
+    out.update({"a": a, "particles_across": a / dx, "T_end": T[-1], "Z_start": Z[0], "Z_end": Z[-1],
+                "shift": shift, "points": points,
+                "unshifted": deviation_summary(points, "Z_sim") if complete else None,
+                "shifted": deviation_summary(points, "Z_sim_shifted")})
+    return out
+
+
+def is_hydrostatic_tank(run):
+    """A tank filled wall to wall across gravity with water at rest, no obstacles."""
+    if run.get("obstacles"):
+        return False
+    g, _ = _gravity(run)
+    down = max(range(len(g)), key=lambda d: abs(g[d]))
+    if any(abs(g[d]) > 0 for d in range(len(g)) if d != down):
+        return False
+    cont = run["container"]
+    for b in run["fluid"]:
+        if any(v != 0 for v in b["velocity"]):
+            return False
+        for d in range(len(g)):
+            if d != down and (b["min"][d] > cont["min"][d] or b["max"][d] < cont["max"][d]):
+                return False
+    return True
+
+
+def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
+    run, series = result["run"], result["series"]
+    g, gn = _gravity(run)
+    down = max(range(len(g)), key=lambda d: abs(g[d]))
+    sign = 1.0 if g[down] < 0 else -1.0  # height above the floor = sign * coordinate + const
+    cont = run["container"]
+    floor = min(sign * cont["min"][down], sign * cont["max"][down])
+    H = max(max(sign * b["min"][down], sign * b["max"][down]) for b in run["fluid"]) - floor
+    rho0 = run["physics"]["rest_density"]
+    probes = run["measure"]["probes"]
+    if not probes:
+        raise Skip("no pressure probes")
+    t, pp = series["t"], series["probe_pressure"]
+    if not t:
+        raise Skip("the series are empty")
+    t_from = (1 - last_fraction) * result["summary"]["sim_time"]
+    rows = [k for k, tk in enumerate(t) if tk >= t_from]
+    if not rows:
+        raise Skip("no series point in the last fifth of the run")
+    out_probes = []
+    for j, p in enumerate(probes):
+        y = sign * p[down] - floor
+        mean = sum(pp[k][j] for k in rows) / len(rows)
+        analytic = rho0 * gn * (H - y)
+        out_probes.append({"position": p, "y": y, "p_sim": mean, "p_analytic": analytic,
+                           "rel_error": (mean - analytic) / analytic if analytic > 0 else None})
+    wet = [q for q in out_probes if q["rel_error"] is not None]
+    if not wet:
+        raise Skip("every probe lies above the water")
+    rms = math.sqrt(sum(q["rel_error"] ** 2 for q in wet) / len(wet))
+    k = max(range(len(wet)), key=lambda i: abs(wet[i]["rel_error"]))
+    y_low = min(q["y"] for q in wet)
+    low = [q for q in wet if abs(q["y"] - y_low) <= 1e-9]  # a line of probes on the floor: their mean
+    bottom = {"y": y_low, "probes": len(low), "p_sim": sum(q["p_sim"] for q in low) / len(low),
+              "p_analytic": low[0]["p_analytic"]}
+    bottom["rel_error"] = (bottom["p_sim"] - bottom["p_analytic"]) / bottom["p_analytic"]
+    p_floor = None
+    if len({q["y"] for q in wet}) >= 2:
+        n = len(wet)
+        my = sum(q["y"] for q in wet) / n
+        mp = sum(q["p_sim"] for q in wet) / n
+        slope = sum((q["y"] - my) * (q["p_sim"] - mp) for q in wet) / sum((q["y"] - my) ** 2 for q in wet)
+        p_floor = mp - slope * my
+    p_H = rho0 * gn * H
+    out = _identity(path, result)
+    out.update({"H": H, "rho0_g_H": p_H, "t_from": t_from, "points_averaged": len(rows), "probes": out_probes,
+                "rms": rms, "max_abs": abs(wet[k]["rel_error"]), "max_at_y": wet[k]["y"],
+                "bottom": bottom,
+                "floor": None if p_floor is None else {"p_sim": p_floor, "rel_error": (p_floor - p_H) / p_H}})
+    return out
+
+
+def analyse(path, result, table):
+    """('front' | 'hydrostatic', comparison); raises Skip when neither applies."""
+    schema = result.get("schema") if isinstance(result, dict) else None
+    if schema != RESULT_SCHEMA:
+        raise Skip(f"expected a {RESULT_SCHEMA} file, got schema {schema!r}")
+    run = result["run"]
+    if "front" in run["measure"]:
+        return "front", front_comparison(path, result, table)
+    if "container" in run and is_hydrostatic_tank(run):
+        return "hydrostatic", hydrostatic_comparison(path, result)
+    raise Skip("neither a dam break with measure.front nor a hydrostatic tank")
+
+
+def pct(v):
+    return "      -" if v is None else f"{100 * v:+6.2f}%"
+
+
+def print_text(report, out):
+    if report["front"]:
+        print("Dam-break front against Martin & Moyce (1952), Table 2: relative deviation of Z = x_front / a "
+              f"over {len(report['front'][0]['points'])} points (T shifted by +{SHIFT} in the right half)", file=out)
+        print(f"{'scenario':<18} {'solver':<14} {'a/dx':>5} {'status':<8} {'RMS':>8} {'largest':>8} {'at T':>5}   "
+              f"{'RMS':>8} {'largest':>8} {'at T':>5}   file", file=out)
+        for r in report["front"]:
+            u, s = r["unshifted"], r["shifted"]
+            uu = (f"{100 * u['rms']:7.2f}% {pct(u['max_signed'])} {u['max_at_T']:5.2f}" if u
+                  else f"{'(run too short)':>23}")
+            print(f"{r['scenario']:<18} {r['solver']:<14} {r['particles_across']:5.0f} {r['status']:<8} {uu}   "
+                  f"{100 * s['rms']:7.2f}% {pct(s['max_signed'])} {s['max_at_T']:5.2f}   {r['file']}", file=out)
+    if report["hydrostatic"]:
+        if report["front"]:
+            print(file=out)
+        print("Hydrostatic tank: probe pressure (mean over the last fifth) against rho0 g (H - y)", file=out)
+        print(f"{'scenario':<18} {'solver':<14} {'status':<8} {'RMS':>8} {'largest':>8} {'bottom':>8} "
+              f"{'(y, m)':>8} {'floor':>8}   file", file=out)
+        for r in report["hydrostatic"]:
+            fl = r["floor"]["rel_error"] if r["floor"] else None
+            print(f"{r['scenario']:<18} {r['solver']:<14} {r['status']:<8} {100 * r['rms']:7.2f}% "
+                  f"{100 * r['max_abs']:7.2f}% {pct(r['bottom']['rel_error'])} {r['bottom']['y']:8.5f} {pct(fl)}   {r['file']}",
+                  file=out)
+    for s in report["skipped"]:
+        print(f"{s['file']}: not compared: {s['reason']}", file=out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("results", nargs="+", metavar="RESULT.json")
+    ap.add_argument("--json", action="store_true", help="print one JSON document instead of tables")
+    ap.add_argument("--data", default=DEFAULT_DATA, help="the experiment's CSV (default: %(default)s)")
+    args = ap.parse_args(argv)
+    try:
+        table = load_table(args.data)
+    except (OSError, ValueError) as e:
+        print(f"validate_front.py: {args.data}: {e}", file=sys.stderr)
+        return 2
+    report = {"schema": "sphbench.validation/1", "data": os.path.relpath(args.data), "shift": SHIFT,
+              "last_fraction": LAST_FRACTION, "front": [], "hydrostatic": [], "skipped": []}
+    for path in args.results:
+        try:
+            with open(path, encoding="utf-8") as f:
+                result = json.load(f)
+        except (OSError, ValueError) as e:
+            print(f"validate_front.py: {path}: {e}", file=sys.stderr)
+            return 2
+        try:
+            kind, comparison = analyse(path, result, table)
+            report[kind].append(comparison)
+        except Skip as e:
+            report["skipped"].append({"file": path, "reason": str(e)})
+        except (KeyError, TypeError, IndexError) as e:
+            report["skipped"].append({"file": path, "reason": f"unexpected result layout ({type(e).__name__}: {e})"})
+    if args.json:
+        json.dump(report, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        print_text(report, sys.stdout)
+    return 1 if report["skipped"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,283 @@
+#!/usr/bin/python3
+"""Tests of the validation tooling (issue 5): scripts/validate_front.py on results with known
+answers and on real runs, and the scenario key measure.front as a user meets it.
+
+CTest runs it as `/usr/bin/python3 tests/test_validation.py` with the environment of
+tests/test_cli.py (SPHBENCH, SPHBENCH_SOURCE_DIR). The solver-by-solver validation at CI size
+is in tests/test_validation.cpp.
+"""
+import copy
+import json
+import math
+import os
+import subprocess
+import sys
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import test_cli  # noqa: E402  the program's test helpers (imported as a module: its tests do not run here)
+
+SOURCE_DIR = test_cli.SOURCE_DIR
+sys.path.insert(0, os.path.join(SOURCE_DIR, "scripts"))
+import validate  # noqa: E402
+import validate_front  # noqa: E402
+
+SCRIPT = os.path.join(SOURCE_DIR, "scripts", "validate_front.py")
+TABLE = validate_front.load_table(validate_front.DEFAULT_DATA)
+A, G = 0.05715, 9.81
+SCALE = math.sqrt(2 * G / A)  # T = t * SCALE
+
+
+def fake_front_result(Z_of_T, dx=A / 40, T_end=3.6, points=721):
+    """A minimal result of a dam break whose front follows Z_of_T (the edge, as the script reads it)."""
+    T = [T_end * k / (points - 1) for k in range(points)]
+    return {
+        "schema": "sphbench.result/1", "status": "ok",
+        "run": {"scenario": {"name": "fake_mm"}, "solver": "fake", "dimension": 2, "spacing": dx,
+                "fluid_particles": 1600, "physics": {"gravity": [0, -G], "rest_density": 1000},
+                "measure": {"probes": [], "front": {"axis": 0, "wall": 0.0}},
+                "container": {"min": [0, 0], "max": [0.4, 0.2]}, "obstacles": [],
+                "fluid": [{"min": [0, 0], "max": [A, 2 * A], "velocity": [0, 0]}]},
+        "summary": {"sim_time": T_end / SCALE},
+        "series": {"t": [x / SCALE for x in T], "front_x": [Z_of_T(x) * A - dx / 2 for x in T]},
+    }
+
+
+def table_curve(shift=0.0, factor=1.0):
+    """The table's polyline (Z = 1 before T = 0), delayed by `shift`, times `factor`."""
+    Ts = [t for t, _ in TABLE]
+    Zs = [z for _, z in TABLE]
+
+    def f(T):
+        z = validate_front.interpolate(Ts, Zs, T - shift)
+        return factor * (z if z is not None else Zs[-1] + 1.2 * (T - shift - Ts[-1]))
+    return f
+
+
+def fake_tank_result(errors, H=0.5, probe_y=(0.0, 0.1, 0.2, 0.3, 0.4), t_end=2.0, steps=200):
+    """A hydrostatic tank whose probes read rho0 g (H - y) (1 + errors[j]) in the last fifth and
+    nonsense before it."""
+    rho0, g = 1000.0, 9.81
+    t = [t_end * k / steps for k in range(steps + 1)]
+    pp = []
+    for tk in t:
+        settled = tk >= 0.8 * t_end
+        pp.append([rho0 * g * (H - y) * (1 + e) if settled else 1e6 for y, e in zip(probe_y, errors)])
+    return {
+        "schema": "sphbench.result/1", "status": "ok",
+        "run": {"scenario": {"name": "fake_tank"}, "solver": "fake", "dimension": 2, "spacing": 0.0125,
+                "fluid_particles": 1600, "physics": {"gravity": [0, -g], "rest_density": rho0},
+                "measure": {"probes": [[0.25, y] for y in probe_y]},
+                "container": {"min": [0, 0], "max": [0.5, 0.8]}, "obstacles": [],
+                "fluid": [{"min": [0, 0], "max": [0.5, H], "velocity": [0, 0]}]},
+        "summary": {"sim_time": t_end},
+        "series": {"t": t, "probe_pressure": pp},
+    }
+
+
+class TestFrontComparison(unittest.TestCase):
+    def compare(self, result):
+        kind, c = validate_front.analyse("x.json", result, TABLE)
+        self.assertEqual(kind, "front")
+        return c
+
+    def test_the_experiment_itself_deviates_by_nothing(self):
+        c = self.compare(fake_front_result(table_curve()))
+        self.assertAlmostEqual(c["Z_start"], 1.0, places=12)
+        self.assertEqual(len(c["points"]), len(TABLE))
+        self.assertAlmostEqual(c["unshifted"]["rms"], 0.0, places=9)
+        self.assertAlmostEqual(c["a"], A, places=12)
+        self.assertAlmostEqual(c["particles_across"], 40.0, places=9)
+        # Shifted, the simulation is read 0.175 earlier: it lags, by a known amount.
+        self.assertLess(c["shifted"]["max_signed"], 0)
+
+    def test_a_uniform_ten_percent_lead(self):
+        c = self.compare(fake_front_result(table_curve(factor=1.1)))
+        self.assertAlmostEqual(c["unshifted"]["rms"], 0.1, places=9)
+        self.assertAlmostEqual(c["unshifted"]["max_abs"], 0.1, places=9)
+        self.assertAlmostEqual(c["unshifted"]["max_signed"], 0.1, places=9)
+
+    def test_a_simulation_running_0175_ahead_matches_when_shifted(self):
+        # Z_sim(T) = Z_exp(T + 0.175): read at T - 0.175 it is the experiment, except at T = 0,
+        # where it is read before the start, i.e. where the simulation started.
+        c = self.compare(fake_front_result(table_curve(shift=-0.175)))
+        for p in c["points"]:
+            want = table_curve(shift=-0.175)(0.0) if p["T"] < 0.175 else p["Z_exp"]
+            self.assertAlmostEqual(p["Z_sim_shifted"], want, places=9, msg=p)
+        self.assertGreater(c["unshifted"]["rms"], 0.02)
+
+    def test_front_is_the_edge_not_the_centre(self):
+        # The script adds dx/2 to front_x: a result at 10 across a starts at Z = 1 too.
+        c = self.compare(fake_front_result(table_curve(), dx=A / 10))
+        self.assertAlmostEqual(c["Z_start"], 1.0, places=12)
+        self.assertAlmostEqual(c["unshifted"]["rms"], 0.0, places=9)
+
+    def test_wall_and_width_come_from_the_run_block(self):
+        r = fake_front_result(table_curve())
+        r["run"]["measure"]["front"]["wall"] = 0.1
+        r["run"]["fluid"] = [{"min": [0.1, 0], "max": [0.1 + A, 2 * A], "velocity": [0, 0]}]
+        r["series"]["front_x"] = [x + 0.1 for x in r["series"]["front_x"]]
+        self.assertAlmostEqual(self.compare(r)["unshifted"]["rms"], 0.0, places=9)
+
+    def test_a_run_that_stops_early_is_not_compared(self):
+        with self.assertRaises(validate_front.Skip):
+            validate_front.analyse("x.json", fake_front_result(table_curve(), T_end=2.0), TABLE)
+        # Long enough for the shifted comparison only: the unshifted one is left out.
+        c = self.compare(fake_front_result(table_curve(), T_end=3.2))
+        self.assertIsNone(c["unshifted"])
+        self.assertIsNotNone(c["shifted"])
+
+
+class TestHydrostaticComparison(unittest.TestCase):
+    def test_errors_of_the_last_fifth(self):
+        errors = [0.02, -0.01, 0.0, 0.01, -0.03]
+        kind, c = validate_front.analyse("x.json", fake_tank_result(errors), TABLE)
+        self.assertEqual(kind, "hydrostatic")
+        self.assertAlmostEqual(c["H"], 0.5)
+        self.assertAlmostEqual(c["rms"], math.sqrt(sum(e * e for e in errors) / 5), places=12)
+        self.assertAlmostEqual(c["max_abs"], 0.03, places=12)
+        self.assertAlmostEqual(c["bottom"]["y"], 0.0)
+        self.assertAlmostEqual(c["bottom"]["rel_error"], 0.02, places=12)
+        self.assertAlmostEqual(c["bottom"]["p_analytic"], 1000 * 9.81 * 0.5, places=9)
+
+    def test_a_line_of_probes_on_the_floor_is_averaged(self):
+        _, c = validate_front.analyse("x.json", fake_tank_result([0.02, -0.01, 0.05, 0.0],
+                                                                 probe_y=(0.0, 0.0, 0.0, 0.2)), TABLE)
+        self.assertEqual(c["bottom"]["probes"], 3)
+        self.assertAlmostEqual(c["bottom"]["rel_error"], 0.02, places=12)
+
+    def test_exact_profile_extrapolates_to_rho0_g_H(self):
+        _, c = validate_front.analyse("x.json", fake_tank_result([0.0] * 4, probe_y=(0.00625, 0.1, 0.2, 0.3)), TABLE)
+        self.assertAlmostEqual(c["bottom"]["y"], 0.00625)
+        self.assertAlmostEqual(c["bottom"]["rel_error"], 0.0, places=12)
+        self.assertAlmostEqual(c["floor"]["rel_error"], 0.0, places=12)
+
+    def test_what_is_not_a_tank_at_rest(self):
+        for change in (lambda r: r["run"]["fluid"][0].update(velocity=[1, 0]),
+                       lambda r: r["run"]["fluid"][0]["max"].__setitem__(0, 0.4),
+                       lambda r: r["run"].update(obstacles=[{"min": [0.1, 0.1], "max": [0.2, 0.2]}])):
+            r = fake_tank_result([0.0] * 5)
+            change(r)
+            with self.subTest(run=r["run"]["fluid"]), self.assertRaises(validate_front.Skip):
+                validate_front.analyse("x.json", r, TABLE)
+
+
+class TestScript(test_cli.SphbenchTestCase):
+    def write(self, name, doc):
+        path = os.path.join(self.tmp, name)
+        with open(path, "w", encoding="utf-8") as f:
+            json.dump(doc, f)
+        return path
+
+    def script(self, *args):
+        return subprocess.run([sys.executable, SCRIPT] + list(args), capture_output=True, text=True,
+                              timeout=test_cli.TIMEOUT)
+
+    def test_text_json_and_exit_status(self):
+        front = self.write("front.json", fake_front_result(table_curve(factor=1.05)))
+        tank = self.write("tank.json", fake_tank_result([0.01] * 5))
+        proc = self.script(front, tank)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        self.assertIn("fake_mm", proc.stdout)
+        self.assertIn("fake_tank", proc.stdout)
+        self.assertIn("5.00%", proc.stdout)
+        proc = self.script("--json", front, tank)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        doc = json.loads(proc.stdout)
+        self.assertEqual(doc["schema"], "sphbench.validation/1")
+        self.assertEqual(len(doc["front"]), 1)
+        self.assertEqual(len(doc["hydrostatic"]), 1)
+        self.assertAlmostEqual(doc["front"][0]["unshifted"]["rms"], 0.05, places=9)
+        self.assertEqual(doc["skipped"], [])
+        # Something it cannot compare: listed, exit 1.
+        other = fake_tank_result([0.0] * 5)
+        other["run"]["fluid"][0]["velocity"] = [0, -1]
+        proc = self.script("--json", front, self.write("other.json", other))
+        self.assertEqual(proc.returncode, 1)
+        self.assertEqual(len(json.loads(proc.stdout)["skipped"]), 1)
+        # Unreadable input: exit 2.
+        self.assertEqual(self.script(os.path.join(self.tmp, "missing.json")).returncode, 2)
+        self.assertEqual(self.script("--data", os.path.join(self.tmp, "missing.csv"), front).returncode, 2)
+
+    def test_real_runs(self):
+        """The program's results for both kinds, read by the script, and valid against the schema."""
+        schema = test_cli.load_schema("result")
+        mm = os.path.join(self.tmp, "mm.json")
+        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "dam_break_mm_2d.json"), "--solver", "pcisph",
+                                  "--set", "particles=200", "--threads", "1", "--quiet", "--out", mm], self.tmp)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        tank = os.path.join(self.tmp, "tank.json")
+        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", "pcisph",
+                                  "--set", "spacing=0.05", "--set", "time.end=0.3", "--threads", "1", "--quiet",
+                                  "--out", tank], self.tmp)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        for path in (mm, tank):
+            with open(path, encoding="utf-8") as f:
+                result = json.load(f)
+            errors = [f"{validate.pointer(e.absolute_path)}: {e.message}" for e in schema.iter_errors(result)]
+            self.assertFalse(errors, f"{path}: {errors[:5]}")
+        with open(mm, encoding="utf-8") as f:
+            result = json.load(f)
+        self.assertEqual(len(result["series"]["front_x"]), len(result["series"]["t"]))
+        self.assertEqual(len(result["series"]["column_height"]), len(result["series"]["t"]))
+        self.assertEqual(result["run"]["measure"]["front"], {"axis": 0, "wall": 0.0})
+        proc = self.script("--json", mm, tank)
+        self.assertEqual(proc.returncode, 0, proc.stdout + proc.stderr)
+        doc = json.loads(proc.stdout)
+        self.assertEqual([r["solver"] for r in doc["front"]], ["pcisph"])
+        self.assertAlmostEqual(doc["front"][0]["particles_across"], 10.0, places=6)
+        self.assertAlmostEqual(doc["front"][0]["Z_start"], 1.0, places=5)
+        self.assertEqual([r["scenario"] for r in doc["hydrostatic"]], ["hydrostatic_2d"])
+        # The column falls and the front runs: both series move the right way.
+        h, x = result["series"]["column_height"], result["series"]["front_x"]
+        self.assertLess(h[-1], 0.5 * h[0])
+        self.assertGreater(x[-1], 3 * x[0])
+
+
+def front_case(name, value, pointer, schema, expect=None):
+    def change(doc):
+        doc["measure"]["front"] = value
+        return doc
+    return test_cli.Case(name, change, pointer=pointer, schema=schema, expect=expect)
+
+
+BAD_FRONT = [
+    front_case("front not an object", 0, "/measure/front", True),
+    front_case("front axis missing", {"wall": 0.0}, "/measure/front/axis", True),
+    front_case("front wall missing", {"axis": 0}, "/measure/front/wall", True),
+    front_case("front axis beyond the dimension", {"axis": 2, "wall": 0.0}, "/measure/front/axis", True),
+    front_case("front axis negative", {"axis": -1, "wall": 0.0}, "/measure/front/axis", True),
+    front_case("front axis a name", {"axis": "x", "wall": 0.0}, "/measure/front/axis", True),
+    front_case("front wall a string", {"axis": 0, "wall": "left"}, "/measure/front/wall", True),
+    front_case("front unknown key", {"axis": 0, "wall": 0.0, "direction": 1}, "/measure/front/direction", True),
+    front_case("front wall outside the container", {"axis": 0, "wall": 0.6}, "/measure/front/wall", False,
+               expect="within the container"),
+    test_cli.Case("front without gravity", lambda d: test_cli.edit("/measure/front", {"axis": 0, "wall": 0.0},
+                                                                   "/physics/gravity", [0, 0])(d),
+                  pointer="/measure/front", schema=False, expect="gravity"),
+]
+
+
+class TestBadFront(test_cli.TestBadInput):
+    """measure.front's bad input, through test_cli's checks (exit 2, one line naming the file and
+    the pointer, nothing written, the schema agreeing where it can express the rule)."""
+
+    def test_bad_input_table(self):
+        for k, case in enumerate(BAD_FRONT):
+            with self.subTest(case=case.name):
+                self.run_case(k, case)
+
+    def test_valid_front_accepted_by_program_and_schema(self):
+        schema = test_cli.load_schema("scenario")
+        for front in ({"axis": 0, "wall": 0.0}, {"axis": 1, "wall": 0.5}, {"axis": 0, "wall": 0.25}):
+            with self.subTest(front=front):
+                doc = copy.deepcopy(test_cli.BASE)
+                doc["measure"]["front"] = front
+                folder = self.fresh(f"valid_{front['axis']}_{front['wall']}")
+                proc = test_cli.sphbench(["check", self.write_scenario(folder, doc)], folder)
+                self.assertEqual(proc.returncode, 0, proc.stderr)
+                self.assertFalse([e.message for e in schema.iter_errors(doc)])
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
