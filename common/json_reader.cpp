@@ -31,6 +31,47 @@ std::string fmt_num(double v) {
   return s.str();
 }
 
+// Copying, comparing or writing a JSON value recurses once per level of nesting, and so does
+// building one: the ordered object's storage copies its members when it grows. A deeply nested
+// document (a few hundred kB of '[') would overflow the stack, so parsing stops at this depth; no
+// sphbench file nests more than a few levels.
+constexpr size_t max_json_depth = 100;
+
+// Parser callback that rejects deeper nesting, naming the object members on the path (up to the
+// first array) as the JSON pointer.
+class DepthLimit {
+ public:
+  explicit DepthLimit(const std::string& file) : m_file(file) {}
+  bool operator()(int, Json::parse_event_t event, Json& parsed) {
+    using E = Json::parse_event_t;
+    if (event == E::object_start || event == E::array_start) {
+      m_frames.push_back({event == E::object_start, ""});
+      if (m_frames.size() > max_json_depth) {
+        std::string pointer;
+        for (auto& f : m_frames) {
+          if (!f.object || f.key.empty()) break;
+          pointer += "/" + pointer_token(f.key);
+        }
+        throw InputError(m_file, pointer, "expected at most " + std::to_string(max_json_depth) +
+                                              " levels of nesting, got a value nested deeper");
+      }
+    } else if (event == E::object_end || event == E::array_end) {
+      if (!m_frames.empty()) m_frames.pop_back();
+    } else if (event == E::key && !m_frames.empty()) {
+      m_frames.back().key = parsed.get<std::string>();
+    }
+    return true;
+  }
+
+ private:
+  struct Frame {
+    bool object;
+    std::string key;  // the member being read (objects)
+  };
+  const std::string& m_file;
+  std::vector<Frame> m_frames;
+};
+
 }  // namespace
 
 std::string describe(const Json& j) {
@@ -56,7 +97,7 @@ Json parse_json_text(const std::string& text, const std::string& file) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos)
     throw InputError(file, "", "file is empty, expected a JSON object");
   try {
-    return Json::parse(text);
+    return Json::parse(text, DepthLimit(file));
   } catch (const Json::out_of_range& e) {
     throw InputError(file, "", std::string("invalid JSON: a number out of range (") + e.what() + ")");
   } catch (const Json::parse_error& e) {

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "common/setup.hpp"
+
 namespace sph {
 
 namespace {
@@ -13,10 +15,13 @@ BoxSpec read_box(const JsonReader::Object& o, int dim, bool with_velocity) {
   BoxSpec b;
   b.min = o.vector("min", dim);
   b.max = o.vector("max", dim);
-  for (int d = 0; d < dim; ++d)
+  for (int d = 0; d < dim; ++d) {
     if (!(b.min[d] < b.max[d]))
       o.fail("max", "expected max > min on every axis, got min[" + std::to_string(d) + "] = " +
                         std::to_string(b.min[d]) + " >= max[" + std::to_string(d) + "] = " + std::to_string(b.max[d]));
+    if (!std::isfinite(b.max[d] - b.min[d]))
+      o.fail("max", "expected a finite size max - min on every axis, got an overflow on axis " + std::to_string(d));
+  }
   if (with_velocity) b.velocity = o.has("velocity") ? o.vector("velocity", dim) : std::vector<double>(size_t(dim), 0.0);
   return b;
 }
@@ -39,14 +44,38 @@ double Scenario::fluid_volume() const {
   return v;
 }
 
+// Counts are multiplied in double and saturate at 10^18: a hostile box can hold more lattice
+// points than a long long holds (exact below 2^53, far beyond max_particles).
+static long long saturate(double n) { return (long long)std::min(n, 1e18); }
+
 long long Scenario::lattice_count(double dx) const {
-  long long total = 0;
+  double total = 0;
   for (auto& b : fluid) {
-    long long c = 1;
-    for (int d = 0; d < dimension; ++d) c *= lattice_points(b.max[d] - b.min[d], dx);
+    double c = 1;
+    for (int d = 0; d < dimension; ++d) c *= double(lattice_points(b.max[d] - b.min[d], dx));
     total += c;
   }
-  return total;
+  return saturate(total);
+}
+
+long long Scenario::boundary_count(double dx) const {
+  // Per axis max(1, round(size / dx)) wall cells, boundary_layers beyond them (setup.cpp).
+  auto cells = [&](const BoxSpec& b, int d) { return std::max(1.0, std::round((b.max[d] - b.min[d]) / dx)); };
+  double outer = 1, inner = 1;
+  for (int d = 0; d < dimension; ++d) {
+    outer *= cells(container, d) + 2 * boundary_layers;
+    inner *= cells(container, d);
+  }
+  double total = outer - inner;
+  for (auto& o : obstacles) {
+    double all = 1, core = 1;
+    for (int d = 0; d < dimension; ++d) {
+      all *= cells(o, d);
+      core *= std::max(0.0, cells(o, d) - 2 * boundary_layers);
+    }
+    total += all - core;
+  }
+  return saturate(total);
 }
 
 double Scenario::resolved_spacing() const {
@@ -59,7 +88,7 @@ double Scenario::resolved_spacing() const {
   for (auto& b : fluid)
     for (int d = 0; d < dimension; ++d) {
       const double size = b.max[d] - b.min[d];
-      const long long k0 = std::max(1LL, (long long)std::floor(size / dx0));
+      const long long k0 = std::max(1LL, (long long)std::min(1e12, std::floor(size / dx0)));
       for (long long k = std::max(1LL, k0 - 3); k <= k0 + 3; ++k) {
         const double dx = size / double(k);
         const long long err = std::llabs(lattice_count(dx) - *particles);
@@ -103,6 +132,12 @@ void apply_override(Json& doc, const std::string& assignment) {
   const size_t eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == assignment.size())
     throw InputError("--set", "", "expected key=value (for example time.end=1.5), got '" + assignment + "'");
+  // Keys and values end up in the result's JSON, which must be UTF-8 (nlohmann throws on dump).
+  try {
+    (void)Json(assignment).dump();
+  } catch (const Json::type_error&) {
+    throw InputError("--set", "", "expected key=value in UTF-8, got invalid UTF-8 bytes");
+  }
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
   Json value;
@@ -110,6 +145,8 @@ void apply_override(Json& doc, const std::string& assignment) {
     value = Json::parse(text);
   } catch (const Json::parse_error&) {
     value = text;  // a bare word: a string
+  } catch (const Json::out_of_range&) {
+    value = text;  // a number beyond double range (1e400): a string too, rejected where a number is due
   }
   set_dotted(doc, key, value, "--set");
 }
@@ -144,11 +181,18 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
   if (has_n == has_dx) r.fail(has_n ? "spacing" : "particles", "expected exactly one of 'particles' and 'spacing'");
   if (has_n) s.particles = r.integer("particles", 1, max_particles);
   else s.spacing = r.number("spacing", 0, inf, true);
-  // The lattice may not exceed the particle limit.
+  // The spacing derived from `particles` needs a finite, non-zero (normal) fluid volume.
+  if (!std::isnormal(s.fluid_volume()))
+    r.fail("fluid", "expected fluid boxes of a finite, non-zero total volume, got " + std::to_string(s.fluid_volume()));
+  // The lattices may not exceed the particle limit (counted as filled: a thin box holds at
+  // least one layer, whatever its volume).
   const double dx = s.resolved_spacing();
-  if (s.fluid_volume() / std::pow(dx, D) > 1.05 * double(max_particles))
+  if (s.lattice_count(dx) > 1.05 * double(max_particles))
     r.fail(has_n ? "particles" : "spacing", "expected at most " + std::to_string(max_particles) + " fluid particles, this spacing gives about " +
-                                                std::to_string((long long)(s.fluid_volume() / std::pow(dx, D))));
+                                                std::to_string(s.lattice_count(dx)));
+  if (s.boundary_count(dx) > max_particles)
+    r.fail("container", "expected at most " + std::to_string(max_particles) + " boundary particles, the walls and obstacles take " +
+                            std::to_string(s.boundary_count(dx)) + " at spacing " + std::to_string(dx));
   s.jitter = r.number_or("jitter", 0.0, 0.0, 0.5);
   s.seed = (unsigned long long)r.integer_or("seed", 0, 0, (1LL << 53));
 

@@ -74,6 +74,8 @@ struct Scenario {
   double resolved_spacing() const;
   // Fluid particles the boxes' lattices hold at spacing dx (obstacles not cut out).
   long long lattice_count(double dx) const;
+  // Boundary particles the container walls and the obstacles' shells take at spacing dx.
+  long long boundary_count(double dx) const;
 };
 
 // Applies one `key=value` override (dotted path into the document; numeric tokens index
