@@ -57,4 +57,5 @@ add_subdirectory(benchmarks)
 
 if(SPHBENCH_BUILD_TESTS)
   add_subdirectory(tests)
+  add_subdirectory(fuzz)  # corpus replay of the scenario fuzz target (scripts/fuzz.sh runs libFuzzer)
 endif()
