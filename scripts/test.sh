@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Runs every test of sphbench: installs what is missing (scripts/setup.sh), configures and builds
 # the release build (build/release), then runs CTest: the GoogleTest suite, the micro-benchmark
-# smoke runs and the tests of the program and its files (tests/test_*.py).
+# smoke runs, the fuzz-corpus replay and the tests of the program and its files (tests/test_*.py);
+# then the GoogleTest suite (validation for one solver), the corpus replay and the program's
+# bad-input tests again under ASan + UBSan (build/sanitize).
 # Exits non-zero on the first failure. Works from any folder.
-#   SPHBENCH_BUILD_DIR  build folder (default build/release)
+#   SPHBENCH_BUILD_DIR     build folder (default build/release)
+#   SPHBENCH_SANITIZE_DIR  sanitizer build folder (default build/sanitize)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -17,7 +20,24 @@ cmake --build "$build" -j2
 # --no-tests=error: a build that registers no test at all is a failure, not a pass.
 ctest --test-dir "$build" --output-on-failure -j2 --no-tests=error
 
-# --- Sanitizer build (ASan + UBSan): to be added here, e.g. the "sanitize" preset of
-# --- CMakePresets.json (build/sanitize), built and run through ctest the same way.
+# Sanitizer build (ASan + UBSan, as the "sanitize" preset: RelWithDebInfo, no micro-benchmarks).
+# Only the GoogleTest executable, the fuzz-corpus replay and the program are built. CTest runs the
+# GoogleTest suite and the replay, but the validation runs (tests/test_validation.cpp) for one
+# solver only, pcisph: the other solvers' runs repeat the same metric code and took four of the
+# five minutes of CPU under ASan. Then the program's bad-input table, the bundled scenarios and
+# the fuzz corpus go through the sanitized program. Any report fails: UBSan is fatal
+# (-fno-sanitize-recover), ASan halts on the first error, LeakSanitizer reports leaks at exit.
+# One OpenMP thread per test, two tests at a time, on two cores.
+san="${SPHBENCH_SANITIZE_DIR:-build/sanitize}"
+echo "test: ASan + UBSan build in $san"
+cmake -S . -B "$san" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHBENCH_SANITIZE=ON -DSPHBENCH_BUILD_BENCHMARKS=OFF
+cmake --build "$san" -j2 --target sphbench_tests sphbench_fuzz_replay sphbench
+export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:strict_init_order=1"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+OMP_NUM_THREADS=1 ctest --test-dir "$san" --output-on-failure -j2 --no-tests=error \
+  -E '^py\.|^Validation/.*/(wcsph|pcisph_splash)( |$)'
+san_sphbench="$(realpath "$san")/benchmarks/sphbench"  # the tests run it from other folders
+SPHBENCH="$san_sphbench" SPHBENCH_SOURCE_DIR="$PWD" /usr/bin/python3 tests/test_cli.py TestBadInput TestValidScenarios
+SPHBENCH="$san_sphbench" SPHBENCH_SOURCE_DIR="$PWD" /usr/bin/python3 tests/test_hardening.py TestFuzzCorpusThroughTheProgram
 
 echo "test: all tests passed"
