@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # Runs the main job: installs what is missing (scripts/setup.sh), builds the release build, runs
 # the paper's matrices with `sphbench matrix` and writes the report (scripts/report.py).
-#   scripts/run.sh                         the paper matrices and report.md (about 5-10 min, 2 cores)
+#   scripts/run.sh                         the paper matrices, the quick ablation and report.md
+#                                          (about 10 min on 2 quiet cores, with the build)
 #   scripts/run.sh SCENARIO [options...]   one scenario with `sphbench run` (result validated)
 #   SPHBENCH_BUILD_DIR  build folder (default build/release)
 #   SPHBENCH_RESULTS    results folder of the matrices (default results/matrix)
+#   SPHBENCH_VALIDATION=1  also runs the validation matrices (scenarios/matrices/validation*.json,
+#                       several minutes more); the report includes them whenever their folders
+#                       ($SPHBENCH_RESULTS/validation, .../validation_hydrostatic) hold results
 # Works from any folder; relative paths are taken from the repository root. Rerunning resumes:
 # cells that already have a result are not run again (delete the folder to start afresh).
 set -euo pipefail
@@ -41,5 +45,14 @@ fi
 "$sphbench" matrix scenarios/matrices/paper_table1.json --out-dir "$results/paper_tables" --resume
 "$sphbench" matrix scenarios/matrices/paper_table2.json --out-dir "$results/paper_tables" --resume
 "$sphbench" matrix scenarios/matrices/paper_figures.json --out-dir "$results/paper_figures" --resume
-/usr/bin/python3 scripts/report.py "$results/paper_tables" "$results/paper_figures" --out "$results/report"
+# The ablation plot: the quick matrix (ablation_error_term.json is the long one, by hand).
+"$sphbench" matrix scenarios/matrices/ablation_quick.json --out-dir "$results/ablation_quick" --resume
+folders=("$results/paper_tables" "$results/paper_figures" "$results/ablation_quick")
+for v in validation validation_hydrostatic; do
+  if [ "${SPHBENCH_VALIDATION:-0}" = 1 ]; then
+    "$sphbench" matrix "scenarios/matrices/$v.json" --out-dir "$results/$v" --resume
+  fi
+  if [ -f "$results/$v/matrix.json" ]; then folders+=("$results/$v"); fi
+done
+/usr/bin/python3 scripts/report.py "${folders[@]}" --out "$results/report"
 echo "run: report in $(realpath "$results/report/report.md")"

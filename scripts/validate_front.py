@@ -109,7 +109,9 @@ def _identity(path, result):
             "status": result["status"]}
 
 
-def front_comparison(path, result, table, shift=SHIFT):
+def front_curve(result):
+    """(a, T, Z) of a dam break's result: the column width a and the whole simulated front in
+    the experiment's variables, T = t sqrt(2 g / a), Z = (front_x + dx/2 - wall) / a."""
     run, series = result["run"], result["series"]
     front = run["measure"]["front"]
     if "front_x" not in series:
@@ -126,6 +128,13 @@ def front_comparison(path, result, table, shift=SHIFT):
         raise Skip("the series are empty")
     T = [ti * scale for ti in t]
     Z = [(xi + 0.5 * dx - wall) / a for xi in x]
+    return a, T, Z
+
+
+def front_comparison(path, result, table, shift=SHIFT):
+    run = result["run"]
+    a, T, Z = front_curve(result)
+    dx = run["spacing"]
     t_needed = max(Te for Te, _ in table)
     if T[-1] < t_needed - shift:
         raise Skip(f"the run ends at T = {T[-1]:.3f}, before the table's T = {t_needed:.2f} "
