@@ -691,7 +691,13 @@ def plot_snapshots(group, path):
     if not data:
         return problems, False
     allpos = np.concatenate([p for p, _, _ in data.values()])
-    vmax = max(float(v.max()) if len(v) else 0.0 for _, v, _ in data.values()) or 1.0
+    # One colour scale for all panels, up to the 99th percentile of every speed shown: the few
+    # fastest splash droplets (several times faster than the rest) would otherwise leave the
+    # bulk of the fluid in one colour. Faster particles take the top colour (the bar's arrow).
+    speeds = np.concatenate([v for _, v, _ in data.values()])
+    top = float(speeds.max()) if len(speeds) else 0.0
+    vmax = float(np.percentile(speeds, 99)) if len(speeds) else 0.0
+    vmax = vmax if vmax > 0 else (top or 1.0)
     # The frame: the container (x-y) where the results give it, else the particles' extent.
     lo, hi = allpos[:, :2].min(axis=0), allpos[:, :2].max(axis=0)
     boxes = [((c.result.get("run") or {}).get("container") or {}) for c in cells]
@@ -739,7 +745,9 @@ def plot_snapshots(group, path):
                 title += f" (state at {sim_time:.4g} s)"
             ax.set_title(title, fontsize=8)
     if mappable is not None:
-        fig.colorbar(mappable, ax=axes.ravel().tolist(), label="speed (m/s)", shrink=0.8)
+        clipped = top > vmax * (1 + 1e-9)
+        fig.colorbar(mappable, ax=axes.ravel().tolist(), shrink=0.8, extend="max" if clipped else "neither",
+                     label="speed (m/s)" + (f"; scale to the 99th percentile, fastest {top:.3g}" if clipped else ""))
     dim = cells[0].dimension
     fig.suptitle(f"{group['label']}: snapshots, coloured by speed"
                  + (" (3D, projected onto x-y)" if dim == 3 else ""), fontsize=10)
@@ -1228,7 +1236,8 @@ def make_report(paths, out):
                 cols = ", ".join(f"{variant_label(c)} (`{c.id}`)" for c in g["cells"])
                 md += [f"![{md_escape(g['label'])}]({fname}.png)", "",
                        f"{md_escape(g['label'])}: fluid particles at each snapshot time (rows), side by side: {cols}; "
-                       "coloured by speed on one scale for all panels"
+                       "coloured by speed on one scale for all panels (up to the 99th percentile of the speeds "
+                       "shown; faster particles take the top colour)"
                        + ("; 3D positions projected onto the x-y plane." if g["cells"][0].dimension == 3 else "."), ""]
                 for p in problems:
                     md += [f"Unreadable snapshot: {md_escape(p)}", ""]
