@@ -6,6 +6,9 @@
 #include "common/input_error.hpp"
 #include "common/parallel.hpp"
 
+#include <omp.h>
+#include <cstring>
+
 namespace sph {
 
 namespace {
@@ -91,21 +94,52 @@ void GridSearch<D>::build(const Vec<D>* points, Index n) {
   for (long long c = 0; c < cells; ++c) m_cell_start[c + 1] += m_cell_start[c];
   std::vector<Index> fill(m_cell_start.begin(), m_cell_start.end() - 1);
   for (Index i = 0; i < n; ++i) m_sorted[fill[key[i]]++] = i;
+  m_identity = true;
+  for (Index k = 0; k < n && m_identity; ++k) m_identity = m_sorted[k] == k;
 }
 
 template <int D>
 void GridSearch<D>::adopt_cell_order(const Vec<D>* permuted_points) {
   m_points = permuted_points;
   for (Index k = 0; k < m_n; ++k) m_sorted[k] = k;
+  m_identity = true;
 }
 
+// One pass: each thread takes a contiguous block of queries and appends their neighbours to
+// its own buffer, the row lengths go to offsets; then the buffers are copied into place. Rows do
+// not depend on the blocking, so the output does not depend on the thread count.
 template <int D>
 void GridSearch<D>::query(const Vec<D>* q, Index nq, bool exclude_self, NeighbourList& out) const {
-  fill_rows(nq, out, [&](Index i, auto&& emit) {
-    for_each_near(q[i], [&](Index j) {
-      if (!(exclude_self && j == i)) emit(j);
-    });
-  });
+  out.offsets.resize(size_t(nq) + 1);
+  out.offsets[0] = 0;
+  const int threads = omp_get_max_threads();
+  if (int(m_scratch.size()) < threads) m_scratch.resize(size_t(threads));
+  std::vector<Index> first(size_t(threads), 0);
+  int used = 1;
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    const Index lo = Index(std::int64_t(nq) * t / nt), hi = Index(std::int64_t(nq) * (t + 1) / nt);
+    first[t] = lo;
+#pragma omp single nowait
+    used = nt;
+    std::vector<Index>& buf = m_scratch[t];
+    buf.clear();
+    for (Index i = lo; i < hi; ++i) {
+      const size_t before = buf.size();
+      for_each_near(q[i], [&](Index j) {
+        if (!(exclude_self && j == i)) buf.push_back(j);
+      });
+      out.offsets[i + 1] = Index(buf.size() - before);
+    }
+  }
+  for (Index i = 0; i < nq; ++i) out.offsets[i + 1] += out.offsets[i];
+  out.indices.resize(size_t(out.offsets[nq]));
+#pragma omp parallel for schedule(static, 1) num_threads(used)
+  for (int t = 0; t < used; ++t) {
+    const std::vector<Index>& buf = m_scratch[t];
+    if (!buf.empty()) std::memcpy(out.indices.data() + out.offsets[first[t]], buf.data(), buf.size() * sizeof(Index));
+  }
 }
 
 template <int D>

@@ -5,6 +5,7 @@
 //  - BruteForceSearch: O(n * nq), the oracle for tests.
 // A pair is a neighbour when |q - p|^2 <= radius^2, evaluated in Real the same way by both.
 // Within a row the order is fixed by the algorithm (never by the thread count).
+// GridSearch::query is not reentrant (it keeps per-thread buffers between calls).
 #include <span>
 #include <vector>
 
@@ -69,6 +70,8 @@ class GridSearch final : public NeighbourSearch<D> {
   Cell m_dims = Cell::Ones();
   std::vector<Index> m_cell_start;  // size cells + 1
   std::vector<Index> m_sorted;      // point indices in cell order
+  bool m_identity = false;          // m_sorted[k] == k (the points are in cell order)
+  mutable std::vector<std::vector<Index>> m_scratch;  // query(): one buffer per thread
 };
 
 template <int D>
@@ -95,19 +98,28 @@ void GridSearch<D>::for_each_near(const Vec<D>& q, F&& f) const {
     hi[d] = std::min<long long>(c[d] + 1, m_dims[d] - 1);
     if (lo[d] > hi[d]) return;
   }
-  Cell k = lo;
-  while (true) {
-    const long long cell = linear(k);
-    for (Index s = m_cell_start[cell]; s < m_cell_start[cell + 1]; ++s) {
-      const Index j = m_sorted[s];
-      if ((q - m_points[j]).squaredNorm() <= r2) f(j);
+  // Cells are numbered with x fastest, so the cells lo[0]..hi[0] of one row (fixed y, z) hold
+  // one contiguous range of the sorted points: D == 3 visits 9 ranges instead of 27 cells, in
+  // the same order as a cell-by-cell walk.
+  const Index* start = m_cell_start.data();
+  const Vec<D>* pts = m_points;
+  auto range = [&](long long row) {
+    const Index s0 = start[row + lo[0]], s1 = start[row + hi[0] + 1];
+    if (m_identity) {
+      for (Index j = s0; j < s1; ++j)
+        if ((q - pts[j]).squaredNorm() <= r2) f(j);
+    } else {
+      for (Index s = s0; s < s1; ++s) {
+        const Index j = m_sorted[s];
+        if ((q - pts[j]).squaredNorm() <= r2) f(j);
+      }
     }
-    int d = 0;
-    for (; d < D; ++d) {
-      if (++k[d] <= hi[d]) break;
-      k[d] = lo[d];
-    }
-    if (d == D) break;
+  };
+  if constexpr (D == 2) {
+    for (long long y = lo[1]; y <= hi[1]; ++y) range(y * m_dims[0]);
+  } else {
+    for (long long z = lo[2]; z <= hi[2]; ++z)
+      for (long long y = lo[1]; y <= hi[1]; ++y) range((z * m_dims[1] + y) * m_dims[0]);
   }
 }
 

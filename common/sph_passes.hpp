@@ -7,6 +7,7 @@
 //             [AIAT12] Akinci et al. 2012 (boundary handling);
 //             [BT07] Becker & Teschner 2007.
 #include <cmath>
+#include <vector>
 
 #include "common/parallel.hpp"
 #include "common/state.hpp"
@@ -65,21 +66,33 @@ inline void non_pressure_acceleration(const State<D>& s, Vec<D>* a) {
 
 // a_i = -sum_j m (p_i/rho_i^2 + p_j/rho_j^2) gradW_ij - sum_b psi_b (2 p_i/rho_i^2) gradW_ib,
 // the boundary carrying the mirrored pressure and density of i [AIAT12 eq. 10].
+// p/rho^2 is computed once per particle (into `scratch`), not once per pair.
 template <int D>
-inline void pressure_acceleration(const State<D>& s, const Vec<D>* x, const Real* rho, const Real* p, Vec<D>* a) {
+inline void pressure_acceleration(const State<D>& s, const Vec<D>* x, const Real* rho, const Real* p, Vec<D>* a,
+                                  std::vector<Real>& scratch) {
   const auto& K = s.kernel;
   const Vec<D>* xb = s.boundary.x.data();
   const Real* psi = s.boundary.psi.data();
-  parallel_for(s.fluid.size(), [&](Index i) {
-    const Real pi = p[i] / (rho[i] * rho[i]);
+  const Index n = s.fluid.size();
+  scratch.resize(size_t(n));
+  Real* pr = scratch.data();
+  parallel_for(n, [&](Index i) { pr[i] = p[i] / (rho[i] * rho[i]); });
+  parallel_for(n, [&](Index i) {
+    const Real pi = pr[i];
     Vec<D> fluid = Vec<D>::Zero();
     for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
-      fluid += (pi + p[j] / (rho[j] * rho[j])) * K.gradW(xij, rij);
+      fluid += ((pi + pr[j]) * K.dW_over_r(rij)) * xij;
     });
     Vec<D> bnd = Vec<D>::Zero();
-    for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) { bnd += psi[b] * K.gradW(xib, rib); });
+    for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) { bnd += (psi[b] * K.dW_over_r(rib)) * xib; });
     a[i] = -s.mass * fluid - (Real(2) * pi) * bnd;
   });
+}
+
+template <int D>
+inline void pressure_acceleration(const State<D>& s, const Vec<D>* x, const Real* rho, const Real* p, Vec<D>* a) {
+  std::vector<Real> scratch;
+  pressure_acceleration(s, x, rho, p, a, scratch);
 }
 
 // Symplectic Euler: v += dt a; x += dt v.

@@ -81,7 +81,7 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
     density_error(s, dt, m_err.data(), report);
     const Real keep = assign_pressure() ? Real(0) : Real(1);
     parallel_for(n, [&](Index i) { p[i] = std::max(Real(0), keep * p[i] + delta * m_err[i]); });
-    pressure_acceleration(s, x, m_rho_pred.data(), p, a_p);
+    pressure_acceleration(s, x, m_rho_pred.data(), p, a_p, this->m_pass_scratch);
     ++it;
     err_avg = deterministic_sum(n, [&](Index i) { return std::max(m_err[i], Real(0)) * inv_rho0; }) / std::max<Index>(n, 1);
     if (it >= m_max_iterations) break;

@@ -54,7 +54,7 @@ class Wcsph final : public Solver<D> {
     Real* p = s.fluid.p.data();
     const Real* rho = s.fluid.rho.data();
     parallel_for(s.fluid.size(), [&](Index i) { p[i] = wcsph_pressure(rho[i], rho0, B, gamma); });  // [BT07 eq. 6]
-    pressure_acceleration(s, s.fluid.x.data(), rho, p, this->m_a_pressure.data());
+    pressure_acceleration(s, s.fluid.x.data(), rho, p, this->m_a_pressure.data(), this->m_pass_scratch);
   }
   Real dt_bound(const State<D>& s, Real v_max, const TimeStepRule& rule) const override {
     return rule.cfl * s.dx / (Real(m_c) + v_max);
