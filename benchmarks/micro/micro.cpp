@@ -1,24 +1,39 @@
 // Micro-benchmarks of the hot loops (Google Benchmark, real time: the CPU timer sees only the
-// main thread). CTest smoke-runs this binary once with a tiny minimum time so none can rot.
+// main thread). CTest smoke-runs this binary once with a tiny minimum time so none can rot
+// (the 8k case of each: the larger ones only repeat the same code, and their setup takes seconds).
+//   kernel evaluation; neighbour rebuild (2D and 3D, 8k / 64k / 512k, fluid only and with the
+//   boundary); one density pass; one pressure-force pass; the floor (one plain density loop plus
+//   one plain pressure-force loop, written here without the shared passes); one PCISPH iteration
+//   (the marginal cost of an iteration inside a real step); one whole step of each solver.
+// Threads: OpenMP's default (OMP_NUM_THREADS).
 #include <benchmark/benchmark.h>
+
 
 #include "benchmarks/driver.hpp"
 #include "common/setup.hpp"
 #include "common/sph_passes.hpp"
+#include "solvers/registry.hpp"
 
 using namespace sph;
 
 namespace {
 
-// A 3D dam-break block of about n fluid particles in a closed tank.
-Scenario block_3d(long long n) {
-  Json j = Json::parse(R"({"schema": "sphbench.scenario/1", "name": "micro", "dimension": 3,
+// A dam-break block of about n fluid particles in a closed tank (2D or 3D), twice as long as
+// the block: a free surface, walls on five sides.
+template <int D>
+Scenario block(long long n) {
+  Json j = D == 3 ? Json::parse(R"({"schema": "sphbench.scenario/1", "name": "micro", "dimension": 3,
     "container": {"min": [0, 0, 0], "max": [2, 1, 1]},
     "fluid": [{"min": [0, 0, 0], "max": [1, 1, 1]}],
+    "time": {"end": 1}})")
+                  : Json::parse(R"({"schema": "sphbench.scenario/1", "name": "micro", "dimension": 2,
+    "container": {"min": [0, 0], "max": [2, 1]},
+    "fluid": [{"min": [0, 0], "max": [1, 1]}],
     "time": {"end": 1}})");
   j["particles"] = n;
   return parse_scenario(j, "micro");
 }
+Scenario block_3d(long long n) { return block<3>(n); }
 
 void BM_KernelW(benchmark::State& st) {
   const Kernel<3> K(KernelType::cubic_spline, 1.0f);
@@ -31,16 +46,31 @@ void BM_KernelW(benchmark::State& st) {
 }
 BENCHMARK(BM_KernelW)->UseRealTime();
 
+// Rebuild of the neighbour lists as a step does it: fluid grid, reorder by cell, fluid-fluid
+// lists, and (with_boundary) the fluid-boundary lists against the static boundary grid.
+template <int D>
 void BM_NeighbourRebuild(benchmark::State& st) {
-  State<3> s = build_state<3>(block_3d(st.range(0)));
+  const bool with_boundary = st.range(1) != 0;
+  State<D> s = build_state<D>(block<D>(st.range(0)));
   for (auto _ : st) {
-    s.update_neighbours();
+    if (with_boundary) {
+      s.update_neighbours();
+    } else {
+      GridSearch<D> grid(s.h);
+      grid.build(s.fluid.x.data(), s.fluid.size());
+      grid.query(s.fluid.x.data(), s.fluid.size(), true, s.ff);
+    }
     benchmark::DoNotOptimize(s.ff.indices.data());
   }
   st.counters["particles"] = double(s.fluid.size());
+  st.counters["boundary"] = with_boundary ? double(s.boundary.size()) : 0.0;
+  st.counters["pairs/particle"] = double(s.ff.total()) / double(s.fluid.size());
   st.counters["particles/s"] = benchmark::Counter(double(s.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_NeighbourRebuild)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NeighbourRebuild<2>)->ArgsProduct({{8000, 64000, 512000}, {0, 1}})->ArgNames({"n", "boundary"})
+    ->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NeighbourRebuild<3>)->ArgsProduct({{8000, 64000, 512000}, {0, 1}})->ArgNames({"n", "boundary"})
+    ->UseRealTime()->Unit(benchmark::kMillisecond);
 
 void BM_DensityPass(benchmark::State& st) {
   State<3> s = build_state<3>(block_3d(st.range(0)));
@@ -64,6 +94,93 @@ void BM_PressureForcePass(benchmark::State& st) {
   st.counters["particles/s"] = benchmark::Counter(double(s.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_PressureForcePass)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// The floor: one plain density loop and one plain pressure-force loop over the same lists, the
+// kernel inlined, no abstraction. One PCISPH iteration is these two passes plus per-particle
+// work; its cost is held against this.
+void BM_FloorDensityPlusPressure(benchmark::State& st) {
+  State<3> s = build_state<3>(block_3d(st.range(0)));
+  s.update_neighbours();
+  const Index n = s.fluid.size();
+  const Kernel<3> K = s.kernel;
+  std::vector<Real> rho(static_cast<size_t>(n)), p(static_cast<size_t>(n));
+  std::vector<Vec<3>> a(static_cast<size_t>(n));
+  for (Index i = 0; i < n; ++i) p[i] = Real(100 + i % 7);
+  const Vec<3>* x = s.fluid.x.data();
+  const Vec<3>* xb = s.boundary.x.data();
+  const Real* psi = s.boundary.psi.data();
+  const Index* ffo = s.ff.offsets.data();
+  const Index* ffi = s.ff.indices.data();
+  const Index* fbo = s.fb.offsets.data();
+  const Index* fbi = s.fb.indices.data();
+  const Real m = s.mass;
+  for (auto _ : st) {
+#pragma omp parallel for schedule(static)
+    for (Index i = 0; i < n; ++i) {
+      Real f = K.W0(), b = 0;
+      for (Index k = ffo[i]; k < ffo[i + 1]; ++k) f += K.W((x[i] - x[ffi[k]]).norm());
+      for (Index k = fbo[i]; k < fbo[i + 1]; ++k) b += psi[fbi[k]] * K.W((x[i] - xb[fbi[k]]).norm());
+      rho[i] = m * f + b;
+    }
+#pragma omp parallel for schedule(static)
+    for (Index i = 0; i < n; ++i) {
+      const Real pi = p[i] / (rho[i] * rho[i]);
+      Vec<3> f = Vec<3>::Zero(), b = Vec<3>::Zero();
+      for (Index k = ffo[i]; k < ffo[i + 1]; ++k) {
+        const Index j = ffi[k];
+        const Vec<3> xij = x[i] - x[j];
+        f += (pi + p[j] / (rho[j] * rho[j])) * K.gradW(xij, xij.norm());
+      }
+      for (Index k = fbo[i]; k < fbo[i + 1]; ++k) {
+        const Vec<3> xib = x[i] - xb[fbi[k]];
+        b += psi[fbi[k]] * K.gradW(xib, xib.norm());
+      }
+      a[i] = -m * f - (Real(2) * pi) * b;
+    }
+    benchmark::DoNotOptimize(a.data());
+  }
+  st.counters["particles/s"] = benchmark::Counter(double(n) * st.iterations(), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_FloorDensityPlusPressure)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// A PCISPH family solver with exactly k pressure iterations per step.
+std::unique_ptr<Solver<3>> fixed_iterations(const std::string& name, const Scenario& sc, State<3>& s, int k) {
+  Scenario fixed = sc;
+  RunSpec spec = prepare_run(fixed, name, 1);
+  Json params = spec.parameters;
+  params["min_iterations"] = k;
+  params["max_iterations"] = k;
+  return builtin_registry().find(name)->make3(params, s, fixed);
+}
+
+// One PCISPH iteration inside a real step: a step with exactly 5 iterations from the state after
+// 20 steps of the block, timed by the solver's own pressure-solve phase (the 5 iterations and
+// the per-step set-up, p = 0 and delta) divided by 5 (manual time).
+void BM_PcisphIteration(benchmark::State& st, const std::string& name) {
+  const Scenario sc = block_3d(st.range(0));
+  RunSpec spec = prepare_run(sc, name, 1);
+  TimeStepRule rule;
+  rule.cfl = Real(sc.cfl);
+  rule.dt_max = Real(sc.dt_max);
+  State<3> s0 = build_state<3>(sc);
+  {
+    auto warm = builtin_registry().find(name)->make3(spec.parameters, s0, sc);
+    for (int k = 0; k < 20; ++k) warm->step(s0, rule, nullptr);
+  }
+  constexpr int iterations = 5;
+  for (auto _ : st) {
+    st.PauseTiming();
+    State<3> s = s0;
+    auto solver = fixed_iterations(name, sc, s, iterations);
+    st.ResumeTiming();
+    const StepResult r = solver->step(s, rule, nullptr);
+    if (r.pressure.iterations != iterations) st.SkipWithError("the step did not take the fixed iterations");
+    st.SetIterationTime(r.seconds.pressure_solve / iterations);
+  }
+  st.counters["particles/s"] = benchmark::Counter(double(s0.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
+}
+BENCHMARK_CAPTURE(BM_PcisphIteration, pcisph, std::string("pcisph"))->Arg(8000)->Arg(64000)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PcisphIteration, pcisph_splash, std::string("pcisph_splash"))->Arg(8000)->Arg(64000)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 // One whole step of each registered solver on the 8k block (first step from rest).
 void BM_SolverStep(benchmark::State& st, const std::string& name) {
