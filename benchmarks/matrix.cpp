@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -60,7 +61,11 @@ std::pair<int, int> parse_shard(const std::string& text) {
 }
 
 Matrix load_matrix(const std::string& path, int threads_override) {
-  const Json doc = load_json_file(path);
+  return parse_matrix(load_json_file(path), path, threads_override, load_json_file);
+}
+
+Matrix parse_matrix(const Json& doc, const std::string& path, int threads_override,
+                    const std::function<Json(const std::string&)>& load_scenario_file) {
   JsonReader reader(doc, path);
   auto r = reader.root();
   Matrix m;
@@ -154,16 +159,47 @@ Matrix load_matrix(const std::string& path, int threads_override) {
   // Expansion: scenarios in file order, then axes in file order (the last varies fastest),
   // then repeats.
   std::map<std::string, int> seen;
-  for (const std::string& file : scenario_files) {
+  // Cells per scenario (of a kept dimension): the product of the axes, where a solver-specific
+  // axis multiplies only its solver's cells, times the repeats. Saturates above the limit.
+  const double limit = double(max_matrix_cells);
+  double per_scenario = double(repeats.size());
+  {
+    double generic = 1, specific_all = 1;
+    const Axis* solver_axis = nullptr;
+    for (auto& ax : list) {
+      if (ax.name == "solver") solver_axis = &ax;
+      else if (ax.name.rfind("solver.", 0) == 0) specific_all *= double(ax.values.size());
+      else generic *= double(ax.values.size());
+    }
+    double specific = specific_all;
+    if (solver_axis) {
+      specific = 0;
+      for (auto& sv : solver_axis->values) {
+        double p = 1;
+        for (auto& ax : list)
+          if (ax.name.rfind("solver.", 0) == 0 && ax.name != "solver" &&
+              ax.name.substr(7, ax.name.find('.', 7) - 7) == sv.get<std::string>())
+            p *= double(ax.values.size());
+        specific += p;
+      }
+    }
+    per_scenario *= std::min(generic, 2 * limit) * std::min(specific, 2 * limit);
+  }
+  for (size_t f = 0; f < scenario_files.size(); ++f) {
+    const std::string& file = scenario_files[f];
     Json base;
     try {
-      base = load_json_file(file);
+      base = load_scenario_file(file);
     } catch (const InputError& e) {
-      throw InputError(path, "/scenarios", "cannot load scenario: " + std::string(e.what()));
+      throw InputError(path, "/scenarios/" + std::to_string(f), "cannot load scenario: " + std::string(e.what()));
     }
     if (!base.is_object() || !base.contains("dimension") || !base["dimension"].is_number_integer())
       parse_scenario(base, file);  // throws the scenario's own error
     if (std::find(dims.begin(), dims.end(), base["dimension"].get<int>()) == dims.end()) continue;
+    if (double(m.cells.size()) + per_scenario > limit)
+      throw InputError(path, "/axes", "expected at most " + std::to_string(max_matrix_cells) + " cells, got at least " +
+                                          std::to_string((long long)(double(m.cells.size()) + per_scenario)) +
+                                          " (the scenarios times the axes' product times the repeats)");
     std::vector<size_t> k(list.size(), 0);
     while (true) {
       // The solver of this combination decides which solver-specific axes apply.
@@ -198,8 +234,17 @@ Matrix load_matrix(const std::string& path, int threads_override) {
           Json d = doc_cell;
           const long long seed = (d.contains("seed") && d["seed"].is_number_integer() ? d["seed"].get<long long>() : 0) + rep;
           d["seed"] = seed;
-          Scenario sc = parse_scenario(d, file);
-          RunSpec spec = prepare_run(std::move(sc), solver, threads);
+          RunSpec spec;
+          try {
+            spec = prepare_run(parse_scenario(d, file), solver, threads);
+          } catch (const InputError& e) {
+            // Name the matrix and the cell too: the value at fault may come from an axis.
+            if (params.empty() && rep == 0) throw;
+            std::string cell = params.dump();
+            if (cell.size() > 200) cell = cell.substr(0, 197) + "...";
+            throw InputError(path, "/axes", "the cell " + cell + (rep ? " repeat " + std::to_string(rep) : "") +
+                                                " is bad input: " + e.what());
+          }
           MatrixCell c;
           c.scenario_file = file;
           c.repeat = rep;

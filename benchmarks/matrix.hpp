@@ -9,6 +9,7 @@
 // (`time.end`, `solver.pcisph_splash.error_term`). An axis `solver.<name>.<param>` applies only to
 // cells whose solver is <name>; other solvers get one cell, without it.
 #include <atomic>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,16 @@ struct Matrix {
 // InputError naming the matrix or scenario file and the key. threads_override > 0 replaces the
 // threads axis.
 Matrix load_matrix(const std::string& path, int threads_override);
+
+// A matrix expands to at most this many cells (bad input beyond: a typo such as repeats 10000 on
+// a product of long axes would otherwise take hours to expand and days to run).
+inline constexpr long long max_matrix_cells = 10000;
+
+// load_matrix on a parsed document: `path` names the matrix in errors and anchors its relative
+// scenario paths; `load_scenario_file` reads each scenario (load_json_file; the fuzz target
+// serves them from memory).
+Matrix parse_matrix(const Json& doc, const std::string& path, int threads_override,
+                    const std::function<Json(const std::string&)>& load_scenario_file);
 
 // "I/N" with 1 <= I <= N: cells with index % N == I - 1. Throws InputError.
 std::pair<int, int> parse_shard(const std::string& text);

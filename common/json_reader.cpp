@@ -3,9 +3,10 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <sstream>
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 namespace sph {
 
@@ -37,39 +38,58 @@ std::string fmt_num(double v) {
 // sphbench file nests more than a few levels.
 constexpr size_t max_json_depth = 100;
 
+// Where the parser is: one frame per open object or array, with the member or the index being
+// read. Shared by the parser's callback (which the parser copies) and parse_json_text.
+struct ParsePosition {
+  struct Frame {
+    bool object;
+    std::string key;   // the member being read (objects)
+    size_t index = 0;  // the element being read (arrays)
+  };
+  std::vector<Frame> frames;
+
+  // The JSON pointer of the value being read; up_to_first_array: stop at the first array.
+  std::string pointer(bool up_to_first_array) const {
+    std::string p;
+    for (auto& f : frames) {
+      if (f.object && f.key.empty()) break;
+      if (!f.object && up_to_first_array) break;
+      p += "/" + (f.object ? pointer_token(f.key) : std::to_string(f.index));
+    }
+    return p;
+  }
+  void value_done() {
+    if (!frames.empty() && !frames.back().object) ++frames.back().index;
+  }
+};
+
 // Parser callback that rejects deeper nesting, naming the object members on the path (up to the
-// first array) as the JSON pointer.
+// first array) as the JSON pointer, and keeps the position for other errors.
 class DepthLimit {
  public:
-  explicit DepthLimit(const std::string& file) : m_file(file) {}
+  DepthLimit(const std::string& file, ParsePosition* at) : m_file(file), m_at(at) {}
   bool operator()(int, Json::parse_event_t event, Json& parsed) {
     using E = Json::parse_event_t;
+    auto& frames = m_at->frames;
     if (event == E::object_start || event == E::array_start) {
-      m_frames.push_back({event == E::object_start, ""});
-      if (m_frames.size() > max_json_depth) {
-        std::string pointer;
-        for (auto& f : m_frames) {
-          if (!f.object || f.key.empty()) break;
-          pointer += "/" + pointer_token(f.key);
-        }
-        throw InputError(m_file, pointer, "expected at most " + std::to_string(max_json_depth) +
-                                              " levels of nesting, got a value nested deeper");
-      }
+      frames.push_back({event == E::object_start, "", 0});
+      if (frames.size() > max_json_depth)
+        throw InputError(m_file, m_at->pointer(true), "expected at most " + std::to_string(max_json_depth) +
+                                                          " levels of nesting, got a value nested deeper");
     } else if (event == E::object_end || event == E::array_end) {
-      if (!m_frames.empty()) m_frames.pop_back();
-    } else if (event == E::key && !m_frames.empty()) {
-      m_frames.back().key = parsed.get<std::string>();
+      if (!frames.empty()) frames.pop_back();
+      m_at->value_done();
+    } else if (event == E::key && !frames.empty()) {
+      frames.back().key = parsed.get<std::string>();
+    } else if (event == E::value) {
+      m_at->value_done();
     }
     return true;
   }
 
  private:
-  struct Frame {
-    bool object;
-    std::string key;  // the member being read (objects)
-  };
   const std::string& m_file;
-  std::vector<Frame> m_frames;
+  ParsePosition* m_at;
 };
 
 }  // namespace
@@ -96,10 +116,16 @@ std::string pointer_token(const std::string& key) {
 Json parse_json_text(const std::string& text, const std::string& file) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos)
     throw InputError(file, "", "file is empty, expected a JSON object");
+  ParsePosition at;
   try {
-    return Json::parse(text, DepthLimit(file));
+    return Json::parse(text, DepthLimit(file, &at));
   } catch (const Json::out_of_range& e) {
-    throw InputError(file, "", std::string("invalid JSON: a number out of range (") + e.what() + ")");
+    // A number beyond the range of a double (1e400): named by where it is.
+    std::string what = e.what();
+    const auto quote = what.find('\'');
+    const std::string number = quote == std::string::npos ? "" : what.substr(quote);
+    throw InputError(file, at.pointer(false), "expected a finite number, got " + (number.empty() ? std::string("one") : number) +
+                                                  " (beyond the range of a double)");
   } catch (const Json::parse_error& e) {
     // Byte offset to line and column.
     size_t pos = std::min(e.byte == 0 ? size_t(0) : size_t(e.byte - 1), text.size());
@@ -118,16 +144,33 @@ Json parse_json_text(const std::string& text, const std::string& file) {
 }
 
 Json load_json_file(const std::string& path) {
+  // Every sphbench file is far smaller; a device such as /dev/zero would never end.
+  constexpr size_t max_bytes = size_t(256) << 20;
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0)
     throw InputError(path, "", std::string("cannot open file: ") + std::strerror(errno));
   if (S_ISDIR(st.st_mode)) throw InputError(path, "", "is a directory, expected a JSON file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", std::string("cannot read file: ") + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw InputError(path, "", "cannot read file");
-  return parse_json_text(ss.str(), path);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(path, "", std::string("cannot read file: ") + std::strerror(errno));
+  std::string text;
+  char buf[65536];
+  while (true) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int err = errno;
+      ::close(fd);
+      throw InputError(path, "", std::string("cannot read file: ") + std::strerror(err));
+    }
+    if (n == 0) break;
+    if (text.size() + size_t(n) > max_bytes) {
+      ::close(fd);
+      throw InputError(path, "", "expected a JSON file of at most " + std::to_string(max_bytes >> 20) + " MiB, got more");
+    }
+    text.append(buf, size_t(n));
+  }
+  ::close(fd);
+  return parse_json_text(text, path);
 }
 
 JsonReader::JsonReader(const Json& root, std::string file) : m_root(&root), m_file(std::move(file)) {}

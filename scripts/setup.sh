@@ -6,7 +6,7 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev googletest libbenchmark-dev
   python3-matplotlib python3-jsonschema python3-numpy
-  clang libclang-rt-14-dev  # scripts/fuzz.sh only: clang++ with libFuzzer (Debian 12: clang 14)
+  clang libclang-rt-14-dev libomp-14-dev  # scripts/fuzz.sh only: clang++ with libFuzzer and OpenMP (Debian 12: clang 14)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -42,10 +42,11 @@ def load_schema(kind):
     return cls(schema)
 
 
-def sphbench(args, cwd, env_extra=None):
+def sphbench(args, cwd, env_extra=None, user=None):
     env = dict(os.environ)
     env.update(env_extra or {})
-    return subprocess.run([SPHBENCH] + list(args), cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT, env=env)
+    return subprocess.run([SPHBENCH] + list(args), cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT, env=env,
+                          user=user)
 
 
 # A small valid 2D scenario (100 fluid particles, 0.01 s) that every bad-input case mutates.
@@ -103,19 +104,54 @@ class Case:
     schema: True when schemas/scenario.schema.json must reject the file too, False when only the
             program can (cross-field or registry checks), None when the file itself is valid (the
             schema must accept it) or is not JSON at all;
-    path: instead of writing a scenario file, pass this path ({inputs} allowed).
+    path: instead of writing a scenario file, pass this path ({inputs} allowed);
+    matrix: a mutation of MATRIX (callable) or raw text: the case runs `sphbench matrix` on it
+            (written beside the scenario, which it names) with --out-dir {outdir}/m, "FILE" is
+            the matrix path and `schema` is about schemas/matrix.schema.json;
+    unreadable: the scenario file exists but its reader may not read it (mode 000; as root, the
+            program runs as the user nobody, since root reads any file).
     """
 
     def __init__(self, name, scenario=None, args=(), who="FILE", pointer=None, schema=True, path=None,
-                 command="run", expect=None, needs=None):
+                 command="run", expect=None, needs=None, matrix=None, unreadable=False):
         self.name, self.scenario, self.args, self.who, self.pointer = name, scenario, list(args), who, pointer
         self.schema, self.path, self.command, self.expect, self.needs = schema, path, command, expect, needs
+        self.matrix, self.unreadable = matrix, unreadable
+        if matrix is not None and command == "run":
+            self.command = "matrix"
+
+
+# A valid matrix of one cell over BASE (matrix cases write it as matrix.json beside scenario.json).
+MATRIX = {
+    "schema": "sphbench.matrix/1",
+    "name": "cli_matrix",
+    "scenarios": ["scenario.json"],
+    "axes": {"solver": ["wcsph"], "time.end": [0.01]},
+}
+
+
+def medit(**changes):
+    """A matrix mutation: top-level key -> value (DELETE removes it); axes=... replaces the axes."""
+
+    def apply(doc):
+        for k, v in changes.items():
+            if v is DELETE:
+                doc.pop(k, None)
+            else:
+                doc[k] = v
+        return doc
+
+    return apply
 
 
 BAD_INPUT = [
     # --- the file itself
     Case("missing file", path="{inputs}/no_such_file.json", schema=None, expect="cannot open"),
     Case("a directory", path="{inputs}", schema=None, expect="directory"),
+    Case("unreadable file (no read permission)", unreadable=True, schema=None, expect="Permission denied"),
+    Case("unreadable file (read error: /proc/self/mem)", path="/proc/self/mem", schema=None,
+         expect="cannot read file: Input/output error"),
+    Case("a file that never ends (/dev/zero)", path="/dev/zero", schema=None, expect="at most 256 MiB"),
     Case("empty file", "", schema=None, expect="empty"),
     Case("whitespace only", "  \n\t\n", schema=None, expect="empty"),
     Case("invalid JSON (line and column)", '{\n  "schema": "sphbench.scenario/1",\n  "name": ]\n}', schema=None,
@@ -183,10 +219,23 @@ BAD_INPUT = [
     # --- negative, zero and huge values
     Case("spacing zero", edit("/spacing", 0), pointer="/spacing"),
     Case("spacing negative", edit("/spacing", -0.025), pointer="/spacing"),
-    Case("spacing overflowing", json.dumps(BASE).replace('"spacing": 0.025', '"spacing": 1e400'), schema=None),
+    Case("spacing overflowing", json.dumps(BASE).replace('"spacing": 0.025', '"spacing": 1e400'), schema=None,
+         pointer="/spacing"),
+    Case("time.end infinite (1e400)", json.dumps(BASE).replace('"end": 0.01', '"end": 1e400'), schema=True,
+         pointer="/time/end", expect="expected a finite number"),
+    Case("gravity infinite (-1e999)", json.dumps(BASE).replace('-9.81', '-1e999'), schema=None,
+         pointer="/physics/gravity/1", expect="expected a finite number"),
+    Case("probe coordinate infinite (1e999)", json.dumps(BASE).replace('[[0.1, 0.05]]', '[[0.1, 1e999]]'), schema=None,
+         pointer="/measure/probes/0/1"),
+    Case("--set time.end=NaN", None, ["--set", "time.end=NaN"], pointer="/time/end", schema=None),
+    Case("--set spacing=inf", None, ["--set", "spacing=inf"], pointer="/spacing", schema=None),
+    Case("--set spacing=-1e999 (negative infinity)", None, ["--set", "spacing=-1e999"], pointer="/spacing", schema=None),
+    Case("--set viscosity=Infinity", None, ["--set", "physics.viscosity=Infinity"], pointer="/physics/viscosity",
+         schema=None),
     Case("spacing so small the fluid exceeds 1e8 particles", edit("/spacing", 1e-5), pointer="/spacing", schema=False),
     Case("particles 0", edit("/spacing", DELETE, "/particles", 0), pointer="/particles"),
     Case("particles negative", edit("/spacing", DELETE, "/particles", -5), pointer="/particles"),
+    Case("particles 10^8 + 1", edit("/spacing", DELETE, "/particles", 10**8 + 1), pointer="/particles"),
     Case("particles 10^9", edit("/spacing", DELETE, "/particles", 10**9), pointer="/particles"),
     Case("particles 10^30", edit("/spacing", DELETE, "/particles", 1e30), pointer="/particles"),
     Case("particles not whole", edit("/spacing", DELETE, "/particles", 100.5), pointer="/particles"),
@@ -289,6 +338,83 @@ BAD_INPUT = [
     Case("--out below a regular file", None, ["--out", "{inputs}/scenario.json/y.json"],
          who="{inputs}/scenario.json/y.json", schema=None),
     Case("--out empty", None, ["--out", ""], who="--out", schema=None),
+    Case("--out in a folder that cannot be created", None, ["--out", "/proc/self/new/y.json"],
+         who="/proc/self/new/y.json", schema=None),
+    # --- matrices (sphbench matrix; `check` reads them through the same loader)
+    Case("matrix: valid but --shard 0/2", matrix=medit(), args=["--shard", "0/2"], who="--shard", schema=None),
+    Case("matrix: --shard 3/2", matrix=medit(), args=["--shard", "3/2"], who="--shard", schema=None),
+    Case("matrix: --shard 1/0", matrix=medit(), args=["--shard", "1/0"], who="--shard", schema=None),
+    Case("matrix: --shard -1/2", matrix=medit(), args=["--shard", "-1/2"], who="--shard", schema=None),
+    Case("matrix: --shard without a slash", matrix=medit(), args=["--shard", "2"], who="--shard", schema=None),
+    Case("matrix: --shard not numbers", matrix=medit(), args=["--shard", "a/b"], who="--shard", schema=None),
+    Case("matrix: --shard with trailing text", matrix=medit(), args=["--shard", "1/2x"], who="--shard", schema=None),
+    Case("matrix: --shard overflowing", matrix=medit(), args=["--shard", "1/99999999999"], who="--shard", schema=None),
+    Case("matrix: --shard empty", matrix=medit(), args=["--shard", ""], who="--shard", schema=None),
+    Case("matrix: --out-dir unwritable", matrix=medit(), args=["--out-dir", "/proc/self/new"], who="/proc/self/new",
+         schema=None),
+    Case("matrix: --out-dir is a file", matrix=medit(), args=["--out-dir", "{inputs}/scenario.json"],
+         who="{inputs}/scenario.json", schema=None),
+    Case("matrix: --out-dir empty", matrix=medit(), args=["--out-dir", ""], who="--out-dir", schema=None),
+    Case("matrix: --threads 0", matrix=medit(), args=["--threads", "0"], who="--threads", schema=None),
+    Case("matrix: missing file", matrix=medit(), path="{inputs}/no_such_matrix.json", schema=None,
+         expect="cannot open"),
+    Case("matrix: invalid JSON", matrix='{"schema": "sphbench.matrix/1",\n "name": }', schema=None,
+         expect="line 2, column 10"),
+    Case("matrix: empty file", matrix="", schema=None, expect="empty"),
+    Case("matrix: wrong schema version", matrix=medit(schema="sphbench.matrix/2"), pointer="/schema"),
+    Case("matrix: a scenario's schema", matrix=medit(schema="sphbench.scenario/1"), pointer="/schema"),
+    Case("matrix: unknown top-level key", matrix=medit(colour=1), pointer="/colour"),
+    Case("matrix: unknown key in report", matrix=medit(report={"tables": ["table1"], "colour": 1}),
+         pointer="/report/colour"),
+    Case("matrix: unknown table in report", matrix=medit(report={"tables": ["table9"]}), pointer="/report/tables",
+         schema=False),
+    Case("matrix: name missing", matrix=medit(name=DELETE), pointer="/name"),
+    Case("matrix: scenarios missing", matrix=medit(scenarios=DELETE), pointer="/scenarios"),
+    Case("matrix: scenarios empty", matrix=medit(scenarios=[]), pointer="/scenarios"),
+    Case("matrix: scenario path a number", matrix=medit(scenarios=[5]), pointer="/scenarios/0"),
+    Case("matrix naming a missing scenario", matrix=medit(scenarios=["scenario.json", "nope.json"]),
+         pointer="/scenarios/1", expect="nope.json", schema=False),
+    Case("matrix naming a folder as its scenario", matrix=medit(scenarios=["."]), pointer="/scenarios/0",
+         expect="directory", schema=False),
+    Case("matrix naming the same scenario twice", matrix=medit(scenarios=["scenario.json", "./scenario.json"]),
+         pointer="/axes", expect="share the id", schema=False),
+    Case("matrix naming a bad scenario", matrix=medit(), scenario=edit("/fluid/0/colour", "blue"),
+         who="{inputs}/scenario.json", pointer="/fluid/0/colour", schema=None),
+    Case("matrix: axes missing", matrix=medit(axes=DELETE), pointer="/axes"),
+    Case("matrix: axes not an object", matrix=medit(axes=["solver"]), pointer="/axes"),
+    Case("matrix: an empty axis", matrix=medit(axes={"solver": ["wcsph"], "time.end": []}), pointer="/axes/time.end"),
+    Case("matrix: an empty solver axis", matrix=medit(axes={"solver": []}), pointer="/axes/solver"),
+    Case("matrix: an axis not a list", matrix=medit(axes={"time.end": 0.01}), pointer="/axes/time.end"),
+    Case("matrix: an axis with a value twice", matrix=medit(axes={"time.end": [0.01, 0.01]}), pointer="/axes/time.end",
+         schema=False),
+    Case("matrix: unknown axis", matrix=medit(axes={"colour": ["red"]}), pointer="/axes/colour", schema=False),
+    Case("matrix: unknown solver on the axis", matrix=medit(axes={"solver": ["sph_magic"]}), pointer="/axes/solver",
+         schema=False),
+    Case("matrix: particles 0 on the axis", matrix=medit(axes={"particles": [0]}), pointer="/axes/particles"),
+    Case("matrix: particles above 1e8 on the axis", matrix=medit(axes={"particles": [10**9]}),
+         pointer="/axes/particles"),
+    Case("matrix: dimension 4 on the axis", matrix=medit(axes={"dimension": [4]}), pointer="/axes/dimension"),
+    Case("matrix: no scenario of the axis' dimension", matrix=medit(axes={"dimension": [3]}),
+         pointer="/axes/dimension", schema=False),
+    Case("matrix: threads 0 on the axis", matrix=medit(axes={"threads": [0]}), pointer="/axes/threads"),
+    Case("matrix: repeats 0", matrix=medit(axes={"repeats": 0}), pointer="/axes/repeats"),
+    Case("matrix: repeats above 10000", matrix=medit(axes={"repeats": 100000}), pointer="/axes/repeats",
+         schema=False),
+    Case("matrix: more than 10000 cells", matrix=medit(axes={"time.end": [0.001 * k for k in range(1, 101)],
+                                                             "particles": list(range(100, 201)), "repeats": 2}),
+         pointer="/axes", expect="at most 10000 cells", schema=False),
+    Case("matrix: a parameter out of range on an axis", matrix=medit(axes={"time.end": [0.01, -1]}),
+         who="{inputs}/scenario.json", pointer="/time/end", schema=None),
+    Case("matrix: an unknown solver parameter on an axis", matrix=medit(axes={"solver.wcsph.colour": [1]}),
+         who="{inputs}/scenario.json", pointer="/solver/wcsph/colour", schema=None),
+    Case("matrix: a vector of the wrong length on an axis", matrix=medit(axes={"physics.gravity": [[0, -9.81, 0]]}),
+         who="{inputs}/scenario.json", pointer="/physics/gravity", schema=None),
+    Case("matrix: an unknown scenario key on an axis", matrix=medit(axes={"physics.colour": ["red"]}),
+         who="{inputs}/scenario.json", pointer="/physics/colour", schema=None),
+    Case("matrix: unknown axis (check)", matrix=medit(axes={"colour": ["red"]}), pointer="/axes/colour",
+         schema=False, command="check"),
+    Case("matrix: missing scenario (check)", matrix=medit(scenarios=["nope.json"]), pointer="/scenarios/0",
+         schema=False, command="check"),
     # --- the command line
     Case("run without a scenario", None, [], who=None, schema=None, path=""),
     Case("unknown option", None, ["--bogus"], who="--bogus", schema=None),
@@ -390,6 +516,7 @@ class TestBadInput(SphbenchTestCase):
     @classmethod
     def setUpClass(cls):
         cls.scenario_schema = load_schema("scenario")
+        cls.matrix_schema = load_schema("matrix")
         listing = subprocess.run([SPHBENCH, "list"], capture_output=True, text=True, timeout=TIMEOUT).stdout
         cls.solvers = set(re.findall(r"^  (\w+): ", listing, re.M))
 
@@ -406,12 +533,28 @@ class TestBadInput(SphbenchTestCase):
         doc = case.scenario if isinstance(case.scenario, str) else (
             case.scenario(copy.deepcopy(BASE)) if case.scenario else copy.deepcopy(BASE))
         scenario = self.write_scenario(inputs, doc)
-        path = fill(case.path) if case.path is not None else scenario
+        inputs_listing = ["scenario.json"]
+        if case.matrix is not None:
+            doc = case.matrix if isinstance(case.matrix, str) else case.matrix(copy.deepcopy(MATRIX))
+            matrix = self.write_scenario(inputs, doc, "matrix.json")
+            inputs_listing = ["matrix.json", "scenario.json"]
+        path = fill(case.path) if case.path is not None else matrix if case.matrix is not None else scenario
         args = [case.command] + ([path] if path else [])
         if case.command == "run" and "--out" not in case.args:
             args += ["--out", os.path.join(outdir, "result.json")]
+        if case.command == "matrix" and "--out-dir" not in case.args:
+            args += ["--out-dir", os.path.join(outdir, "m"), "--quiet"]
         args += [fill(a) for a in case.args]  # last, so that an option missing its value is last
-        proc = sphbench(args, cwd)
+        user = None
+        if case.unreadable:
+            os.chmod(scenario, 0)
+            if os.geteuid() == 0:  # root reads any file: run as nobody, who may use the folders
+                user = 65534
+                for folder in (self.tmp, os.path.dirname(inputs), inputs):
+                    os.chmod(folder, 0o755)
+                for folder in (outdir, cwd):
+                    os.chmod(folder, 0o777)
+        proc = sphbench(args, cwd, user=user)
         shown = f"sphbench {' '.join(args)}\n  exit {proc.returncode}\n  stderr: {proc.stderr!r}"
 
         self.assertEqual(proc.returncode, 2, f"expected exit status 2\n{shown}")
@@ -425,7 +568,7 @@ class TestBadInput(SphbenchTestCase):
             self.assertIn(case.expect, proc.stderr, shown)
         self.assertEqual(os.listdir(outdir), [], f"expected no output file\n{shown}")
         self.assertEqual(os.listdir(cwd), [], f"expected nothing written in the working folder\n{shown}")
-        self.assertEqual(sorted(os.listdir(inputs)), ["scenario.json"], f"expected nothing beside the input\n{shown}")
+        self.assertEqual(sorted(os.listdir(inputs)), inputs_listing, f"expected nothing beside the input\n{shown}")
 
         # The scenario schema agrees with the program where it can express the rule: it rejects
         # the file when case.schema is True and accepts it otherwise (cross-field and registry
@@ -435,11 +578,12 @@ class TestBadInput(SphbenchTestCase):
                 doc = json.loads(doc, parse_constant=validate._reject_constant)
             except (ValueError, RecursionError):
                 return
-        errors = list(self.scenario_schema.iter_errors(doc))
+        kind = "matrix" if case.matrix is not None else "scenario"
+        errors = list((self.matrix_schema if case.matrix is not None else self.scenario_schema).iter_errors(doc))
         if case.schema:
-            self.assertTrue(errors, f"schemas/scenario.schema.json accepts what sphbench rejects\n{shown}")
+            self.assertTrue(errors, f"schemas/{kind}.schema.json accepts what sphbench rejects\n{shown}")
         else:
-            self.assertFalse(errors, f"schemas/scenario.schema.json rejects a file sphbench only rejects for "
+            self.assertFalse(errors, f"schemas/{kind}.schema.json rejects a file sphbench only rejects for "
                                      f"another reason: {[e.message for e in errors[:2]]}\n{shown}")
 
 

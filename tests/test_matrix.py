@@ -16,7 +16,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from test_cli import strip_timing  # noqa: E402  (the one rule for what may differ between runs)
 
 SPHBENCH = os.environ.get("SPHBENCH", "build/release/benchmarks/sphbench")
-SRC = os.environ.get("SPHBENCH_SOURCE_DIR", os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SRC = os.path.abspath(os.environ.get("SPHBENCH_SOURCE_DIR", os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 SMOKE = os.path.join(SRC, "scenarios", "matrices", "smoke.json")
 
 
@@ -41,11 +41,11 @@ class MatrixTest(unittest.TestCase):
     def tearDown(self):
         shutil.rmtree(self.tmp, ignore_errors=True)
 
-    def slow_matrix(self):
-        """A matrix whose cells take a noticeable time, for interruption tests."""
+    def slow_matrix(self, end=0.06, repeats=3):
+        """A matrix whose cells take a noticeable time, for interruption tests (2 x repeats cells)."""
         doc = {"schema": "sphbench.matrix/1", "name": "slow",
                "scenarios": [os.path.join(SRC, "scenarios", "hydrostatic_2d.json")],
-               "axes": {"solver": ["pcisph", "wcsph"], "time.end": [0.06], "threads": [1], "repeats": 3}}
+               "axes": {"solver": ["pcisph", "wcsph"], "time.end": [end], "threads": [1], "repeats": repeats}}
         path = os.path.join(self.tmp, "slow.json")
         with open(path, "w") as f:
             json.dump(doc, f)
@@ -93,26 +93,35 @@ class MatrixTest(unittest.TestCase):
             all_ids = [c["id"] for c in json.load(f)["cells"]]
         self.assertEqual(sorted(seen), sorted(all_ids))  # every cell once, none twice
 
+    def assert_only_whole_files(self, out):
+        """Whatever an interrupted matrix left is whole: every .json file (results and the index)
+        parses and carries its schema string; a temporary file may remain only from SIGKILL."""
+        if not os.path.isdir(out):
+            return
+        for f in os.listdir(out):
+            if f.endswith(".json"):
+                with open(os.path.join(out, f)) as fh:
+                    doc = json.load(fh)
+                self.assertIn(doc.get("schema"), ("sphbench.result/1", "sphbench.matrix_index/1"), f)
+
     def test_resume_after_sigkill_equals_uninterrupted(self):
-        path = self.slow_matrix()
+        path = self.slow_matrix(end=0.04, repeats=2)  # shorter: it runs 1 + 5 times
         ref = os.path.join(self.tmp, "ref")
+        t0 = time.monotonic()
         p = run(["matrix", path, "--out-dir", ref, "--quiet"])
+        full = time.monotonic() - t0
         self.assertEqual(p.returncode, 0, p.stderr)
         expected = {k: strip_timing(v) for k, v in results(ref).items()}
         rng = random.Random(12345)
-        for attempt in range(3):
+        # Kill points spread over the whole run (start-up, mid-cell, between cells, near the end).
+        for attempt in range(5):
             out = os.path.join(self.tmp, f"k{attempt}")
             proc = subprocess.Popen([SPHBENCH, "matrix", path, "--out-dir", out, "--quiet"],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            time.sleep(rng.uniform(0.05, 1.5))
+            time.sleep(rng.uniform(0.02, 1.0) * full)
             proc.send_signal(signal.SIGKILL)
             proc.wait()
-            # Whatever is there is whole: every result file parses and validates its schema string.
-            if os.path.isdir(out):
-                for f in os.listdir(out):
-                    if f.endswith(".json"):
-                        with open(os.path.join(out, f)) as fh:
-                            json.load(fh)
+            self.assert_only_whole_files(out)
             p = run(["matrix", path, "--out-dir", out, "--resume", "--quiet"])
             self.assertEqual(p.returncode, 0, p.stderr)
             got = {k: strip_timing(v) for k, v in results(out).items()}
@@ -123,21 +132,22 @@ class MatrixTest(unittest.TestCase):
             with open(os.path.join(out, "matrix.json")) as f:
                 self.assertTrue(json.load(f)["complete"])
 
-    def test_sigint_abandons_the_cell_and_resume_completes(self):
+    def interrupt_abandons_the_cell_and_resume_completes(self, sig):
         path = self.slow_matrix()
-        out = os.path.join(self.tmp, "int")
+        out = os.path.join(self.tmp, f"sig{sig}")
         proc = subprocess.Popen([SPHBENCH, "matrix", path, "--out-dir", out, "--quiet"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         # Wait until the first cell's result exists, then interrupt mid-matrix.
         deadline = time.time() + 120
-        while time.time() < deadline and not (os.path.isdir(out) and len(results(out)) >= 1):
+        while time.time() < deadline and proc.poll() is None and not (os.path.isdir(out) and len(results(out)) >= 1):
             time.sleep(0.02)
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)
         if proc.returncode == 0:
             self.skipTest("the matrix finished before the signal arrived")  # the machine was too fast
-        self.assertEqual(proc.returncode, 128 + signal.SIGINT, err)
-        self.assertIn("interrupted", err)
+        self.assertEqual(proc.returncode, 128 + sig, err)
+        self.assertIn(f"interrupted by signal {int(sig)}", err)
+        self.assertIn("--resume", err)
         with open(os.path.join(out, "matrix.json")) as f:
             idx = json.load(f)
         self.assertTrue(idx["interrupted"])
@@ -148,12 +158,44 @@ class MatrixTest(unittest.TestCase):
         statuses = {c["id"]: c["status"] for c in idx["cells"]}
         for k in done:
             self.assertEqual(statuses[k], "ok")
+            self.assertEqual(done[k]["status"], "ok")
         self.assertEqual(sum(s == "missing" for s in statuses.values()), 6 - len(done))
+        # The cell in progress was abandoned: no partial or temporary file of it.
         self.assertEqual([f for f in os.listdir(out) if ".tmp." in f], [])
+        self.assertEqual(sorted(os.listdir(out)), sorted([k + ".json" for k in done] + ["matrix.json"]))
+        self.assert_only_whole_files(out)
         p = run(["matrix", path, "--out-dir", out, "--resume", "--quiet"])
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertIn(f"{6 - len(done)} to run", p.stderr)
         self.assertEqual(len(results(out)), 6)
+        for k, r in done.items():  # finished cells stay as they were
+            with open(os.path.join(out, k + ".json")) as f:
+                self.assertEqual(json.load(f), r, k)
+        with open(os.path.join(out, "matrix.json")) as f:
+            idx = json.load(f)
+        self.assertTrue(idx["complete"])
+        self.assertFalse(idx["interrupted"])
+
+    def test_sigint_abandons_the_cell_and_resume_completes(self):
+        self.interrupt_abandons_the_cell_and_resume_completes(signal.SIGINT)
+
+    def test_sigterm_abandons_the_cell_and_resume_completes(self):
+        self.interrupt_abandons_the_cell_and_resume_completes(signal.SIGTERM)
+
+    def test_interrupted_run_writes_no_result(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with self.subTest(signal=sig.name):
+                out = os.path.join(self.tmp, f"run{int(sig)}", "r.json")
+                proc = subprocess.Popen([SPHBENCH, "run", os.path.join(SRC, "scenarios", "hydrostatic_2d.json"),
+                                         "--set", "time.end=30", "--threads", "1", "--quiet", "--out", out],
+                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                time.sleep(0.5)
+                proc.send_signal(sig)
+                _, err = proc.communicate(timeout=120)
+                self.assertEqual(proc.returncode, 128 + sig, err)
+                self.assertIn("no result written", err)
+                folder = os.path.dirname(out)
+                self.assertEqual(os.listdir(folder) if os.path.isdir(folder) else [], [])
 
     def test_bad_matrix_input(self):
         good = {"schema": "sphbench.matrix/1", "name": "m",
