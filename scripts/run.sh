@@ -14,6 +14,12 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
+# OpenMP threads that wait at a barrier sleep instead of spinning, unless the caller chose: on
+# a shared or loaded machine the spinning thread takes the core its partner needs, and a 2-thread
+# run was measured 16 times slower (hydrostatic_2d, 400 particles: 17.1 s against 1.08 s passive
+# and 1.24 s on one thread). The fps in the results are measured under this policy.
+export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-passive}"
+
 build="${SPHBENCH_BUILD_DIR:-build/release}"
 results="${SPHBENCH_RESULTS:-results/matrix}"
 
