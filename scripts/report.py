@@ -1037,6 +1037,16 @@ def _solver_styles(rows):
             {x: styles[k % len(styles)] for k, x in enumerate(res)})
 
 
+def below_legend(fig, handles, labels):
+    """One legend for the whole figure, below the panels (the curves fill the panels)."""
+    ncol = min(len(labels), 4)
+    rows = (len(labels) + ncol - 1) // ncol
+    height = fig.get_size_inches()[1]
+    bottom = min(0.4, (0.25 + 0.2 * rows) / height)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, bottom, 1, 0.95))
+
+
 def plot_validation_front(v, path):
     plt = pyplot()
     rows = v["front"]
@@ -1062,9 +1072,9 @@ def plot_validation_front(v, path):
             ax.set_ylabel("Z = x_front / a")
             ax.set_title(f"{sc}: " + (f"T + {shift}" if shifted else "T as is"), fontsize=9)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="upper left")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    below_legend(fig, handles, labels)
     fig.suptitle("Dam-break surge front against Martin & Moyce (1952)", fontsize=11)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -1097,16 +1107,16 @@ def plot_validation_hydrostatic(v, path):
         ax.set_title(f"{sc}: pressure profile", fontsize=9)
         ax.set_ylim(-0.02 * H, 1.05 * H)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
         ax2.axvline(0, color="k", linewidth=1)
         ax2.set_xlabel("(p − ρ0 g (H − y)) / ρ0 g (H − y)  (%)")
         ax2.set_ylabel("y (m)")
         ax2.set_title(f"{sc}: relative error per probe", fontsize=9)
         ax2.set_ylim(-0.02 * H, 1.05 * H)
         ax2.grid(alpha=0.3)
-        ax2.legend(fontsize=7)
+    handles, labels = axes[0][1].get_legend_handles_labels()
+    h0, l0 = axes[0][0].get_legend_handles_labels()
+    below_legend(fig, h0[:1] + handles, l0[:1] + labels)
     fig.suptitle("Hydrostatic tank: probe pressure after settling against the analytic profile", fontsize=11)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
