@@ -115,6 +115,7 @@ void GridSearch<D>::query(const Vec<D>* q, Index nq, bool exclude_self, Neighbou
   const int threads = omp_get_max_threads();
   if (int(m_scratch.size()) < threads) m_scratch.resize(size_t(threads));
   std::vector<Index> first(size_t(threads), 0);
+  std::vector<size_t> fill(size_t(threads), 0);
   int used = 1;
 #pragma omp parallel num_threads(threads)
   {
@@ -123,22 +124,41 @@ void GridSearch<D>::query(const Vec<D>* q, Index nq, bool exclude_self, Neighbou
     first[t] = lo;
 #pragma omp single nowait
     used = nt;
+    // Every candidate is written and the write position advances only for a neighbour: no
+    // branch on the distance test (it is taken for a fraction of the candidates that a branch
+    // predictor cannot learn). buf is kept at its size; `pos` is the fill.
     std::vector<Index>& buf = m_scratch[t];
-    buf.clear();
+    size_t pos = 0;
+    const Real r2 = this->m_radius * this->m_radius;
     for (Index i = lo; i < hi; ++i) {
-      const size_t before = buf.size();
-      for_each_near(q[i], [&](Index j) {
-        if (!(exclude_self && j == i)) buf.push_back(j);
+      const size_t before = pos;
+      const Vec<D> qi = q[i];
+      const Index self = exclude_self ? i : Index(-1);
+      for_each_range(qi, [&](Index s0, Index s1) {
+        if (pos + size_t(s1 - s0) > buf.size()) buf.resize(std::max(2 * buf.size(), pos + size_t(s1 - s0)) + 64);
+        Index* dst = buf.data();
+        if (m_identity) {
+          for (Index j = s0; j < s1; ++j) {
+            dst[pos] = j;
+            pos += size_t(((qi - m_points[j]).squaredNorm() <= r2) & (j != self));
+          }
+        } else {
+          for (Index k = s0; k < s1; ++k) {
+            const Index j = m_sorted[k];
+            dst[pos] = j;
+            pos += size_t(((qi - m_points[j]).squaredNorm() <= r2) & (j != self));
+          }
+        }
       });
-      out.offsets[i + 1] = Index(buf.size() - before);
+      out.offsets[i + 1] = Index(pos - before);
     }
+    fill[t] = pos;
   }
   for (Index i = 0; i < nq; ++i) out.offsets[i + 1] += out.offsets[i];
   out.indices.resize(size_t(out.offsets[nq]));
 #pragma omp parallel for schedule(static, 1) num_threads(used)
   for (int t = 0; t < used; ++t) {
-    const std::vector<Index>& buf = m_scratch[t];
-    if (!buf.empty()) std::memcpy(out.indices.data() + out.offsets[first[t]], buf.data(), buf.size() * sizeof(Index));
+    if (fill[t] > 0) std::memcpy(out.indices.data() + out.offsets[first[t]], m_scratch[t].data(), fill[t] * sizeof(Index));
   }
 }
 

@@ -61,6 +61,10 @@ class GridSearch final : public NeighbourSearch<D> {
  private:
   using Cell = Eigen::Matrix<long long, D, 1>;
   Cell cell_of(const Vec<D>& p) const;
+  // Calls g(s0, s1) for each contiguous range [s0, s1) of sorted slots that can hold points
+  // within the radius of q.
+  template <class G>
+  void for_each_range(const Vec<D>& q, G&& g) const;
   long long linear(const Cell& c) const;
 
   const Vec<D>* m_points = nullptr;
@@ -87,10 +91,9 @@ class BruteForceSearch final : public NeighbourSearch<D> {
 };
 
 template <int D>
-template <class F>
-void GridSearch<D>::for_each_near(const Vec<D>& q, F&& f) const {
+template <class G>
+void GridSearch<D>::for_each_range(const Vec<D>& q, G&& g) const {
   if (m_n == 0) return;
-  const Real r2 = this->m_radius * this->m_radius;
   const Cell c = cell_of(q);
   Cell lo, hi;
   for (int d = 0; d < D; ++d) {
@@ -102,25 +105,28 @@ void GridSearch<D>::for_each_near(const Vec<D>& q, F&& f) const {
   // one contiguous range of the sorted points: D == 3 visits 9 ranges instead of 27 cells, in
   // the same order as a cell-by-cell walk.
   const Index* start = m_cell_start.data();
-  const Vec<D>* pts = m_points;
-  auto range = [&](long long row) {
-    const Index s0 = start[row + lo[0]], s1 = start[row + hi[0] + 1];
-    if (m_identity) {
-      for (Index j = s0; j < s1; ++j)
-        if ((q - pts[j]).squaredNorm() <= r2) f(j);
-    } else {
-      for (Index s = s0; s < s1; ++s) {
-        const Index j = m_sorted[s];
-        if ((q - pts[j]).squaredNorm() <= r2) f(j);
-      }
-    }
-  };
   if constexpr (D == 2) {
-    for (long long y = lo[1]; y <= hi[1]; ++y) range(y * m_dims[0]);
+    for (long long y = lo[1]; y <= hi[1]; ++y) g(start[y * m_dims[0] + lo[0]], start[y * m_dims[0] + hi[0] + 1]);
   } else {
     for (long long z = lo[2]; z <= hi[2]; ++z)
-      for (long long y = lo[1]; y <= hi[1]; ++y) range((z * m_dims[1] + y) * m_dims[0]);
+      for (long long y = lo[1]; y <= hi[1]; ++y) {
+        const long long row = (z * m_dims[1] + y) * m_dims[0];
+        g(start[row + lo[0]], start[row + hi[0] + 1]);
+      }
   }
+}
+
+template <int D>
+template <class F>
+void GridSearch<D>::for_each_near(const Vec<D>& q, F&& f) const {
+  const Real r2 = this->m_radius * this->m_radius;
+  const Vec<D>* pts = m_points;
+  for_each_range(q, [&](Index s0, Index s1) {
+    for (Index s = s0; s < s1; ++s) {
+      const Index j = m_identity ? s : m_sorted[s];
+      if ((q - pts[j]).squaredNorm() <= r2) f(j);
+    }
+  });
 }
 
 }  // namespace sph
