@@ -814,14 +814,31 @@ def build_ablation(cells):
 
 def plot_ablation(panels, path):
     plt = pyplot()
+    from matplotlib.ticker import NullLocator
     cols = max(len(panels), 1)
     fig, axes = plt.subplots(len(ABLATION_METRICS), cols, figsize=(4.6 * cols, 3.2 * len(ABLATION_METRICS)),
                              squeeze=False)
+    # One colour per series label in every panel (a panel may lack a series whose runs diverged).
+    labels = []
+    for panel in panels:
+        for s in panel["series"]:
+            if s["label"] not in labels:
+                labels.append(s["label"])
+        for c in panel["excluded"]:
+            if variant_label(c) not in labels:
+                labels.append(variant_label(c))
+    colour = {l: f"C{k % 10}" for k, l in enumerate(labels)}
     for j, panel in enumerate(panels):
         xs_all = sorted({pt["particles"] for s in panel["series"] for pt in s["points"] if pt["particles"]})
         log = len(xs_all) > 1 and xs_all[-1] / xs_all[0] > 3
         for i, (metric, ylabel) in enumerate(ABLATION_METRICS):
             ax = axes[i][j]
+            values = [pt["stats"][metric][0] for s in panel["series"] for pt in s["points"]
+                      if pt["particles"] and pt["stats"][metric][0] is not None]
+            # A density error spanning more than 20x (a term that lets the fluid compress) would
+            # flatten the others at zero: log scale.
+            if metric != "fps" and values and min(values) > 0 and max(values) / min(values) > 20:
+                ax.set_yscale("log")
             for k, s in enumerate(panel["series"]):
                 pts = [(pt["particles"], pt["stats"][metric]) for pt in panel["series"][k]["points"]
                        if pt["particles"] and pt["stats"][metric][0] is not None]
@@ -833,16 +850,26 @@ def plot_ablation(panels, path):
                 y = [st[0] for _, st in pts]
                 e = [st[1] or 0.0 for _, st in pts]
                 style = "-" if s["solver"] == "pcisph_splash" else "--"
-                ax.errorbar(x, y, yerr=e, label=s["label"], linestyle=style, marker="o", capsize=3)
+                if ax.get_yscale() == "log":  # an error bar below zero cannot be drawn
+                    e = [[min(ei, 0.999 * yi) for ei, yi in zip(e, y)], e]
+                ax.errorbar(x, y, yerr=e, label=s["label"], linestyle=style, marker="o", capsize=3,
+                            color=colour[s["label"]])
             if log:
                 ax.set_xscale("log")
             ax.set_xticks(xs_all)
             ax.set_xticklabels([f"{x:,}" for x in xs_all], fontsize=7)
-            ax.minorticks_off()
+            ax.xaxis.set_minor_locator(NullLocator())  # the particle counts only (a log y keeps its minor ticks)
             ax.set_ylabel(ylabel, fontsize=8)
             ax.grid(alpha=0.3)
             if i == 0:
-                ax.set_title(f"{panel['label']} ({panel['dimension']}D)", fontsize=9)
+                title = f"{panel['label']} ({panel['dimension']}D)"
+                left = {}
+                for c in panel["excluded"]:
+                    key = (variant_label(c), c.status)
+                    left[key] = left.get(key, 0) + 1
+                if left:  # series (or points) without a finished run are not drawn: say so
+                    title += "\nleft out: " + "; ".join(f"{l}: {n} {st}" for (l, st), n in left.items())
+                ax.set_title(title, fontsize=8 if left else 9)
                 ax.legend(fontsize=7)
             if i == len(ABLATION_METRICS) - 1:
                 ax.set_xlabel("particles")
