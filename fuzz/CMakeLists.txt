@@ -8,7 +8,7 @@ set_tests_properties(fuzz.replay_corpus PROPERTIES TIMEOUT 120)
 
 option(SPHBENCH_LIBFUZZER "Build sphbench_fuzzer (clang++ with -fsanitize=fuzzer; see scripts/fuzz.sh)" OFF)
 if(SPHBENCH_LIBFUZZER)
-  # scripts/fuzz.sh instruments every target (CMAKE_CXX_FLAGS: fuzzer-no-link, ASan, UBSan);
+  # scripts/fuzz.sh instruments every target (CMAKE_CXX_FLAGS_FUZZ: fuzzer-no-link, ASan, UBSan);
   # only this one links libFuzzer's main.
   add_executable(sphbench_fuzzer libfuzzer_main.cpp scenario_target.cpp)
   target_link_libraries(sphbench_fuzzer PRIVATE sphbench_driver)
