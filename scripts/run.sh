@@ -25,7 +25,8 @@ results="${SPHBENCH_RESULTS:-results/matrix}"
 
 scripts/setup.sh
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release
-cmake --build "$build" -j2
+# Only the program: the test suite, micro-benchmarks and fuzz targets are scripts/test.sh's.
+cmake --build "$build" -j2 --target sphbench
 sphbench="$build/benchmarks/sphbench"
 
 if [ $# -gt 0 ]; then
