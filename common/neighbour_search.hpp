@@ -53,6 +53,8 @@ class GridSearch final : public NeighbourSearch<D> {
   // indexed points are now in cell order), adopt_cell_order() keeps the grid valid without a rebuild.
   const std::vector<Index>& cell_order() const { return m_sorted; }
   void adopt_cell_order(const Vec<D>* permuted_points);
+  // Points the grid at another copy of the same points (a copied State owns its own arrays).
+  void rebind(const Vec<D>* same_points) { m_points = same_points; }
 
   // Calls f(j) for every indexed point within the radius of q.
   template <class F>

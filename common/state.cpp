@@ -65,6 +65,7 @@ void State<D>::update_neighbours() {
   fluid.permute(m_fluid_grid.cell_order());
   m_fluid_grid.adopt_cell_order(fluid.x.data());
   m_fluid_grid.query(fluid.x.data(), fluid.size(), true, ff);
+  m_boundary_grid.rebind(boundary.x.data());  // this State's boundary, also after a copy
   m_boundary_grid.query(fluid.x.data(), fluid.size(), false, fb);
 }
 
