@@ -590,12 +590,21 @@ def plot_table(name, groups, path):
         if ws:
             ax.set_xticks(ws)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
     if not groups:
         axes[0][0].text(0.5, 0.5, "no classic / improved cells", ha="center", va="center")
     fig.suptitle(("Figure 3: frame rate per window" if name == "table1" else "Figure 4: density error per window")
                  + " (error bars: std over repeats)", fontsize=11)
-    fig.tight_layout()
+    # One legend below the panels: inside, it covered points and error bars.
+    handles, labels = {}, []
+    for ax in axes.flat:
+        for h, l in zip(*ax.get_legend_handles_labels()):
+            if l not in handles:
+                handles[l] = h
+                labels.append(l)
+    if labels:
+        below_legend(fig, [handles[l] for l in labels], labels)
+    else:
+        fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
