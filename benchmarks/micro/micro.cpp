@@ -19,17 +19,18 @@ using namespace sph;
 namespace {
 
 // A dam-break block of about n fluid particles in a closed tank (2D or 3D), twice as long as
-// the block: a free surface, walls on five sides.
+// the block: a free surface, walls on five sides. dt at most 1 ms: at 64k particles pcisph
+// blew up within the 20 warm-up steps of BM_PcisphIteration at 5 ms.
 template <int D>
 Scenario block(long long n) {
   Json j = D == 3 ? Json::parse(R"({"schema": "sphbench.scenario/1", "name": "micro", "dimension": 3,
     "container": {"min": [0, 0, 0], "max": [2, 1, 1]},
     "fluid": [{"min": [0, 0, 0], "max": [1, 1, 1]}],
-    "time": {"end": 1}})")
+    "time": {"end": 1, "dt": "cfl", "cfl": 0.2, "dt_max": 0.001}})")
                   : Json::parse(R"({"schema": "sphbench.scenario/1", "name": "micro", "dimension": 2,
     "container": {"min": [0, 0], "max": [2, 1]},
     "fluid": [{"min": [0, 0], "max": [1, 1]}],
-    "time": {"end": 1}})");
+    "time": {"end": 1, "dt": "cfl", "cfl": 0.2, "dt_max": 0.001}})");
   j["particles"] = n;
   return parse_scenario(j, "micro");
 }
@@ -174,7 +175,10 @@ void BM_PcisphIteration(benchmark::State& st, const std::string& name) {
     auto solver = fixed_iterations(name, sc, s, iterations);
     st.ResumeTiming();
     const StepResult r = solver->step(s, rule, nullptr);
-    if (r.pressure.iterations != iterations) st.SkipWithError("the step did not take the fixed iterations");
+    if (r.diverged || r.pressure.iterations != iterations) {
+      st.SkipWithError(("the step did not take the fixed iterations: " + (r.diverged ? r.reason : std::string("stopped early"))).c_str());
+      break;
+    }
     st.SetIterationTime(r.seconds.pressure_solve / iterations);
   }
   st.counters["particles/s"] = benchmark::Counter(double(s0.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
