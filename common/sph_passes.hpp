@@ -41,6 +41,31 @@ inline void compute_density(const State<D>& s, const Vec<D>* x, Real* rho) {
   });
 }
 
+// compute_density, and in the same walk over the lists the velocity divergence term of the
+// improved-splash error [NLL24 eq. 18]:
+//   div_i = sum_j m (v_i - v_j) . gradW_ij + sum_b psi_b v_i . gradW_ib   (v_b = 0).
+// rho is computed exactly as compute_density computes it.
+template <int D>
+inline void compute_density_and_divergence(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Real* rho, Real* div) {
+  const auto& K = s.kernel;
+  const Vec<D>* xb = s.boundary.x.data();
+  const Real* psi = s.boundary.psi.data();
+  parallel_for(s.fluid.size(), [&](Index i) {
+    Real fluid = K.W0(), fluid_div = 0;
+    for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
+      fluid += K.W(rij);
+      fluid_div += (v[i] - v[j]).dot(K.gradW(xij, rij));
+    });
+    Real bnd = 0, bnd_div = 0;
+    for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) {
+      bnd += psi[b] * K.W(rib);
+      bnd_div += psi[b] * v[i].dot(K.gradW(xib, rib));
+    });
+    rho[i] = s.mass * fluid + bnd;
+    div[i] = s.mass * fluid_div + bnd_div;
+  });
+}
+
 // a_i = g + 2(d+2) nu sum_j (m/rho_ij) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) gradW_ij  [Mon05]
 // with rho_ij = (rho_i + rho_j) / 2 (fluid-fluid only: walls are free-slip). DESIGN writes
 // rho_j; the pair-averaged density makes each pair's forces equal and opposite, so that total

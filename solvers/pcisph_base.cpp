@@ -60,6 +60,8 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
   m_v_pred.resize(size_t(n));
   m_rho_pred.resize(size_t(n));
   m_err.resize(size_t(n));
+  const bool divergence = needs_divergence();
+  if (divergence) m_div_pred.resize(size_t(n));
   Real* p = s.fluid.p.data();
   Vec<D>* a_p = this->m_a_pressure.data();
   const Vec<D>* a_other = this->m_a_other.data();
@@ -77,7 +79,10 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
       m_v_pred[i] = v[i] + dt * (a_other[i] + a_p[i]);
       m_x_pred[i] = x[i] + dt * m_v_pred[i];
     });
-    compute_density(s, m_x_pred.data(), m_rho_pred.data());
+    if (divergence)
+      compute_density_and_divergence(s, m_x_pred.data(), m_v_pred.data(), m_rho_pred.data(), m_div_pred.data());
+    else
+      compute_density(s, m_x_pred.data(), m_rho_pred.data());
     density_error(s, dt, m_err.data(), report);
     const Real keep = assign_pressure() ? Real(0) : Real(1);
     parallel_for(n, [&](Index i) { p[i] = std::max(Real(0), keep * p[i] + delta * m_err[i]); });

@@ -46,9 +46,13 @@ class PredictorCorrector : public Solver<D> {
   // Read once per iteration; the update itself is one expression in the base for every leaf.
   virtual bool assign_pressure() const { return false; }
   virtual Json leaf_parameters() const { return Json::object(); }
+  // true: the leaf's error term needs the predicted velocity divergence, m_div_pred (computed
+  // with the predicted density in one pass, compute_density_and_divergence).
+  virtual bool needs_divergence() const { return false; }
 
   std::vector<Vec<D>> m_x_pred, m_v_pred;
   std::vector<Real> m_rho_pred, m_err;
+  std::vector<Real> m_div_pred;  // only when needs_divergence()
 
  private:
   void solve_pressure(State<D>& s, Real dt, PressureReport& report) final;

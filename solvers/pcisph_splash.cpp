@@ -25,6 +25,7 @@ class PcisphSplash final : public PredictorCorrector<D> {
     return {{"error_term", e}, {"pressure_update", m_assign ? "assign" : "accumulate"}};
   }
   bool assign_pressure() const override { return m_assign; }
+  bool needs_divergence() const override { return m_term != ErrorTerm::density; }
 
   void density_error(const State<D>& s, Real dt, Real* err, PressureReport& report) override {
     const Index n = s.fluid.size();
@@ -32,25 +33,13 @@ class PcisphSplash final : public PredictorCorrector<D> {
       density_deviation(this->m_rho_pred, s.rho0, err);
       return;
     }
-    const auto& K = s.kernel;
-    const Vec<D>* x = this->m_x_pred.data();
-    const Vec<D>* v = this->m_v_pred.data();
     const Real* rho = this->m_rho_pred.data();
-    const Vec<D>* xb = s.boundary.x.data();
-    const Real* psi = s.boundary.psi.data();
-    const Real m = s.mass, rho0 = s.rho0;
+    const Real* div = this->m_div_pred.data();  // filled with rho (needs_divergence)
+    const Real rho0 = s.rho0;
     const bool use_max = m_term == ErrorTerm::max;
     m_from_div.resize(size_t(n));
     parallel_for(n, [&](Index i) {
-      Real fluid = 0;
-      for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
-        fluid += (v[i] - v[j]).dot(K.gradW(xij, rij));
-      });
-      Real bnd = 0;
-      for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) {
-        bnd += psi[b] * v[i].dot(K.gradW(xib, rib));  // v_b = 0
-      });
-      const Real e_div = rho[i] / rho0 * dt * (m * fluid + bnd);  // [NLL24 eq. 18]
+      const Real e_div = rho[i] / rho0 * dt * div[i];  // [NLL24 eq. 18]
       const Real e_den = rho[i] - rho0;
       const bool div_wins = !use_max || e_div > e_den;
       err[i] = div_wins ? e_div : e_den;  // [NLL24 eq. 19]
