@@ -114,12 +114,6 @@ inline void pressure_acceleration(const State<D>& s, const Vec<D>* x, const Real
   });
 }
 
-template <int D>
-inline void pressure_acceleration(const State<D>& s, const Vec<D>* x, const Real* rho, const Real* p, Vec<D>* a) {
-  std::vector<Real> scratch;
-  pressure_acceleration(s, x, rho, p, a, scratch);
-}
-
 // Symplectic Euler: v += dt a; x += dt v.
 template <int D>
 inline void integrate(State<D>& s, const Vec<D>* a, Real dt) {

@@ -37,13 +37,8 @@ void State<D>::init_boundary() {
   // The boundary is static: put it in cell order once, so that the fluid-boundary lists walk
   // it in memory order (and the grid needs no indirection).
   const std::vector<Index>& order = m_boundary_grid.cell_order();
-  auto reorder = [&](auto& a) {
-    std::remove_reference_t<decltype(a)> out(a.size());
-    for (size_t k = 0; k < order.size(); ++k) out[k] = a[size_t(order[k])];
-    a.swap(out);
-  };
-  reorder(boundary.x);
-  if (boundary.volume.size() == boundary.x.size()) reorder(boundary.volume);
+  if (boundary.volume.size() == boundary.x.size()) permute_array(boundary.volume, order);
+  permute_array(boundary.x, order);
   m_boundary_grid.adopt_cell_order(boundary.x.data());
   NeighbourList bb;
   m_boundary_grid.query(boundary.x.data(), boundary.size(), true, bb);

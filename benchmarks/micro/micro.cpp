@@ -53,11 +53,11 @@ template <int D>
 void BM_NeighbourRebuild(benchmark::State& st) {
   const bool with_boundary = st.range(1) != 0;
   State<D> s = build_state<D>(block<D>(st.range(0)));
+  GridSearch<D> grid(s.h);  // kept across rebuilds, as the State keeps its own
   for (auto _ : st) {
     if (with_boundary) {
       s.update_neighbours();
     } else {
-      GridSearch<D> grid(s.h);
       grid.build(s.fluid.x.data(), s.fluid.size());
       grid.query(s.fluid.x.data(), s.fluid.size(), true, s.ff);
     }
@@ -88,8 +88,9 @@ void BM_PressureForcePass(benchmark::State& st) {
   compute_density(s, s.fluid.x.data(), s.fluid.rho.data());
   for (Index i = 0; i < s.fluid.size(); ++i) s.fluid.p[i] = Real(100 + i % 7);
   std::vector<Vec<3>> a(size_t(s.fluid.size()));
+  std::vector<Real> scratch;  // p / rho^2, kept across calls as a solver keeps it
   for (auto _ : st) {
-    pressure_acceleration(s, s.fluid.x.data(), s.fluid.rho.data(), s.fluid.p.data(), a.data());
+    pressure_acceleration(s, s.fluid.x.data(), s.fluid.rho.data(), s.fluid.p.data(), a.data(), scratch);
     benchmark::DoNotOptimize(a.data());
   }
   st.counters["particles/s"] = benchmark::Counter(double(s.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
@@ -145,13 +146,12 @@ void BM_FloorDensityPlusPressure(benchmark::State& st) {
 BENCHMARK(BM_FloorDensityPlusPressure)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // A PCISPH family solver with exactly k pressure iterations per step.
-std::unique_ptr<Solver<3>> fixed_iterations(const std::string& name, const Scenario& sc, State<3>& s, int k) {
-  Scenario fixed = sc;
-  RunSpec spec = prepare_run(fixed, name, 1);
-  Json params = spec.parameters;
+std::unique_ptr<Solver<3>> fixed_iterations(const std::string& name, const Json& parameters, const Scenario& sc,
+                                            State<3>& s, int k) {
+  Json params = parameters;
   params["min_iterations"] = k;
   params["max_iterations"] = k;
-  return builtin_registry().find(name)->make3(params, s, fixed);
+  return builtin_registry().find(name)->make3(params, s, sc);
 }
 
 // One PCISPH iteration inside a real step: a step with exactly 5 iterations from the state after
@@ -172,7 +172,7 @@ void BM_PcisphIteration(benchmark::State& st, const std::string& name) {
   for (auto _ : st) {
     st.PauseTiming();
     State<3> s = s0;
-    auto solver = fixed_iterations(name, sc, s, iterations);
+    auto solver = fixed_iterations(name, spec.parameters, sc, s, iterations);
     st.ResumeTiming();
     const StepResult r = solver->step(s, rule, nullptr);
     if (r.diverged || r.pressure.iterations != iterations) {
