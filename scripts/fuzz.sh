@@ -8,12 +8,13 @@
 #   scripts/fuzz.sh -max_total_time=660 -timeout=5
 # A finding, once fixed, belongs in fuzz/corpus/ (CTest replays that folder: fuzz.replay_corpus).
 #   CLANGXX       the compiler (default clang++; Debian packages clang, libclang-rt-14-dev and
-#                 libomp-14-dev, which scripts/setup.sh installs)
+#                 libomp-14-dev, which this script installs through scripts/setup.sh --fuzz)
 #   JOBS          parallel compile jobs (default 2)
 #   FUZZ_REBUILD  non-empty: rebuild even when no loader source changed
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
+[ -n "${CLANGXX:-}" ] || scripts/setup.sh --fuzz
 out=build/fuzz
 mkdir -p "$out/corpus" "$out/findings"
 cxx="${CLANGXX:-clang++}"

@@ -1,13 +1,20 @@
 #!/usr/bin/env bash
-# Installs every Debian package sphbench needs. Idempotent: quick when all is present.
+# Installs every Debian package sphbench needs to build, test and report. Idempotent: quick when
+# all is present.
+#   scripts/setup.sh --fuzz   also clang++ with libFuzzer and OpenMP, for scripts/fuzz.sh only
+#                             (Debian 12: clang 14); the tests and CI do not need them.
 set -euo pipefail
 packages=(
   build-essential cmake
   libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev googletest libbenchmark-dev
   python3-matplotlib python3-jsonschema python3-numpy
-  clang libclang-rt-14-dev libomp-14-dev  # scripts/fuzz.sh only: clang++ with libFuzzer and OpenMP (Debian 12: clang 14)
 )
+case "${1:-}" in
+  "") ;;
+  --fuzz) packages+=(clang libclang-rt-14-dev libomp-14-dev) ;;
+  *) echo "setup: unknown argument '$1', expected nothing or --fuzz" >&2; exit 2 ;;
+esac
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

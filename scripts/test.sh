@@ -3,7 +3,7 @@
 # the release build (build/release), then runs CTest: the GoogleTest suite, the micro-benchmark
 # smoke runs, the fuzz-corpus replay and the tests of the program and its files (tests/test_*.py);
 # then the GoogleTest suite (validation for one solver), the corpus replay and the program's
-# bad-input tests again under ASan + UBSan (build/sanitize).
+# bad-input tests again under ASan + UBSan (build/sanitize, -O1 -g1).
 # Exits non-zero on the first failure. Works from any folder.
 #   SPHBENCH_BUILD_DIR     build folder (default build/release)
 #   SPHBENCH_SANITIZE_DIR  sanitizer build folder (default build/sanitize)
@@ -27,10 +27,13 @@ ctest --test-dir "$build" --output-on-failure -j2 --no-tests=error
 # five minutes of CPU under ASan. Then the program's bad-input table, the bundled scenarios and
 # the fuzz corpus go through the sanitized program. Any report fails: UBSan is fatal
 # (-fno-sanitize-recover), ASan halts on the first error, LeakSanitizer reports leaks at exit.
-# One OpenMP thread per test, two tests at a time, on two cores.
+# One OpenMP thread per test, two tests at a time, on two cores. Compiled at -O1 with line tables
+# only (-g1: enough for the sanitizers' stack traces): at RelWithDebInfo's own -O2 -g the build took 370 s
+# of a 740 s run on two cores, at -O1 -g1 it takes 200 s and the tests 51 s instead of 47 s.
 san="${SPHBENCH_SANITIZE_DIR:-build/sanitize}"
 echo "test: ASan + UBSan build in $san"
-cmake -S . -B "$san" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHBENCH_SANITIZE=ON -DSPHBENCH_BUILD_BENCHMARKS=OFF
+cmake -S . -B "$san" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHBENCH_SANITIZE=ON -DSPHBENCH_BUILD_BENCHMARKS=OFF \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
 cmake --build "$san" -j2 --target sphbench_tests sphbench_fuzz_replay sphbench
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:strict_init_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
