@@ -5,7 +5,10 @@
                                         [--accuracy-tolerance 1e-9]
 
 BASELINE and NEW are out-dirs of `sphbench matrix` (or folders of `sphbench run` results; see
-scripts/report.py). Only cell ids present in both are compared.
+scripts/report.py). Only cell ids present in both are compared, and of those only cells with a
+result in both: a cell that one folder's index lists without a result (another shard's cell, a
+matrix interrupted before it) is listed as not compared, so a shard of a matrix can be compared
+with a whole baseline. A cell that failed (no result, status failed) is compared by status.
 
 Speed: cells whose parameters differ only by the repeat form a group. Per group, the fps ratio
 is median(NEW summary.fps) / median(BASELINE summary.fps) over the group's repeats (cells `ok`
@@ -148,6 +151,12 @@ def compare(base_dir, new_dir, threshold, tol):
         if b.result is None and n.result is None:
             result["not_compared"].append({"cell": i, "why": f"no result in either ({b.status} / {n.status})"})
             continue
+        if "missing" in (b.status, n.status):
+            # Listed in the index but never run there (another shard's cell, or an interrupted
+            # matrix): nothing to compare, and not a change of the numerics.
+            where = "baseline" if b.status == "missing" else "new"
+            result["not_compared"].append({"cell": i, "why": f"no result in {where} (not run there: another shard, or interrupted)"})
+            continue
         groups.setdefault(repeat_key(b), []).append((b, n))
     for key, pairs in groups.items():
         timed = [(b, n) for b, n in pairs if b.ok and n.ok and b.summary("fps") and n.summary("fps") is not None]
@@ -174,7 +183,7 @@ def compare(base_dir, new_dir, threshold, tol):
     # Accuracy, per cell.
     for i in common:
         b, n = base[i], new[i]
-        if b.result is None and n.result is None:
+        if (b.result is None and n.result is None) or "missing" in (b.status, n.status):
             continue
         d = accuracy_diff(b, n, tol)
         if d:

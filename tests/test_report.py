@@ -498,6 +498,28 @@ class CompareTest(unittest.TestCase):
         self.assertEqual(r["accuracy_changes"], 0, r["accuracy"])
         self.assertEqual(rc, 1 if expected else 0, p.stdout)
 
+    def test_shard_against_whole_baseline(self):
+        # A folder whose index lists cells it has no result for (another shard's) compares the
+        # cells it has and lists the rest as not compared: neither a slowdown nor a change.
+        base = os.path.join(TMP, "splash")
+        shard = copy_folder("splash", "splash_shard")
+        files = result_files(shard)
+        self.assertGreater(len(files), 1)
+        os.remove(files[0])
+        dropped = os.path.basename(files[0])[:-len(".json")]
+        for a, b in ((base, shard), (shard, base)):
+            rc, r, p = compare_json(a, b)
+            self.assertEqual(rc, 0, p.stdout)
+            self.assertEqual((r["slowdowns"], r["accuracy_changes"]), (0, 0), r["accuracy"])
+            self.assertIn(dropped, [e["cell"] for e in r["not_compared"]])
+            self.assertNotIn(dropped, [c for e in r["speed"] for c in e["cells"]])
+        # A planted change in a cell both have is still found.
+        doc = load(files[1])
+        doc["summary"]["density_error_avg"] = 2 * (doc["summary"]["density_error_avg"] or 1.0) + 1.0
+        save(files[1], doc)
+        rc, r, p = compare_json(base, shard)
+        self.assertEqual((rc, r["accuracy_changes"]), (1, 1), p.stdout)
+
     def test_noise_aware(self):
         quiet = copy_folder("hydro", "hydro_quiet")
         noisy = copy_folder("hydro", "hydro_noisy")
