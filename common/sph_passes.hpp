@@ -26,27 +26,13 @@ inline void for_neighbours(const NeighbourList& list, Index i, const Vec<D>& xi,
   }
 }
 
-// rho_i = sum_j m W_ij + sum_b psi_b W_ib, self included.
-template <int D>
-inline void compute_density(const State<D>& s, const Vec<D>* x, Real* rho) {
-  const auto& K = s.kernel;
-  const Vec<D>* xb = s.boundary.x.data();
-  const Real* psi = s.boundary.psi.data();
-  parallel_for(s.fluid.size(), [&](Index i) {
-    Real fluid = K.W0();
-    for_neighbours(s.ff, i, x[i], x, [&](Index, const Vec<D>&, Real rij) { fluid += K.W(rij); });
-    Real bnd = 0;
-    for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>&, Real rib) { bnd += psi[b] * K.W(rib); });
-    rho[i] = s.mass * fluid + bnd;
-  });
-}
-
-// compute_density, and in the same walk over the lists the velocity divergence term of the
-// improved-splash error [NLL24 eq. 18]:
-//   div_i = sum_j m (v_i - v_j) . gradW_ij + sum_b psi_b v_i . gradW_ib   (v_b = 0).
-// rho is computed exactly as compute_density computes it.
-template <int D>
-inline void compute_density_and_divergence(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Real* rho, Real* div) {
+// The density pass: rho_i = sum_j m W_ij + sum_b psi_b W_ib, self included. With `div` (the
+// improved-splash error [NLL24 eq. 18]) the same walk over the lists also sums the velocity
+// divergence term
+//   div_i = sum_j m (v_i - v_j) . gradW_ij + sum_b psi_b v_i . gradW_ib   (v_b = 0),
+// and rho is the same sum either way. The choice is a template argument: no branch per pair.
+template <int D, bool WithDivergence>
+inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Real* rho, Real* div) {
   const auto& K = s.kernel;
   const Vec<D>* xb = s.boundary.x.data();
   const Real* psi = s.boundary.psi.data();
@@ -54,16 +40,26 @@ inline void compute_density_and_divergence(const State<D>& s, const Vec<D>* x, c
     Real fluid = K.W0(), fluid_div = 0;
     for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
       fluid += K.W(rij);
-      fluid_div += (v[i] - v[j]).dot(K.gradW(xij, rij));
+      if constexpr (WithDivergence) fluid_div += (v[i] - v[j]).dot(K.gradW(xij, rij));
     });
     Real bnd = 0, bnd_div = 0;
     for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) {
       bnd += psi[b] * K.W(rib);
-      bnd_div += psi[b] * v[i].dot(K.gradW(xib, rib));
+      if constexpr (WithDivergence) bnd_div += psi[b] * v[i].dot(K.gradW(xib, rib));
     });
     rho[i] = s.mass * fluid + bnd;
-    div[i] = s.mass * fluid_div + bnd_div;
+    if constexpr (WithDivergence) div[i] = s.mass * fluid_div + bnd_div;
   });
+}
+
+template <int D>
+inline void compute_density(const State<D>& s, const Vec<D>* x, Real* rho) {
+  density_pass<D, false>(s, x, nullptr, rho, nullptr);
+}
+
+template <int D>
+inline void compute_density_and_divergence(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Real* rho, Real* div) {
+  density_pass<D, true>(s, x, v, rho, div);
 }
 
 // a_i = g + 2(d+2) nu sum_j (m/rho_ij) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) gradW_ij  [Mon05]

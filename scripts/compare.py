@@ -144,19 +144,22 @@ def compare(base_dir, new_dir, threshold, tol):
         "speed": [],
         "accuracy": [],
     }
-    # Speed, per group of repeats.
-    groups = {}
+    # The cells to compare: a result in at least one folder, and run in both. A cell listed in
+    # an index but never run there (another shard's, or after an interruption: "missing") is
+    # nothing to compare and not a change of the numerics.
+    compared = []
     for i in common:
         b, n = base[i], new[i]
         if b.result is None and n.result is None:
             result["not_compared"].append({"cell": i, "why": f"no result in either ({b.status} / {n.status})"})
-            continue
-        if "missing" in (b.status, n.status):
-            # Listed in the index but never run there (another shard's cell, or an interrupted
-            # matrix): nothing to compare, and not a change of the numerics.
+        elif "missing" in (b.status, n.status):
             where = "baseline" if b.status == "missing" else "new"
             result["not_compared"].append({"cell": i, "why": f"no result in {where} (not run there: another shard, or interrupted)"})
-            continue
+        else:
+            compared.append((i, b, n))
+    # Speed, per group of repeats.
+    groups = {}
+    for _, b, n in compared:
         groups.setdefault(repeat_key(b), []).append((b, n))
     for key, pairs in groups.items():
         timed = [(b, n) for b, n in pairs if b.ok and n.ok and b.summary("fps") and n.summary("fps") is not None]
@@ -181,10 +184,7 @@ def compare(base_dir, new_dir, threshold, tol):
             entry[metric] = {"baseline": a, "new": c, "relative_change": rel_change(a, c)}
         result["speed"].append(entry)
     # Accuracy, per cell.
-    for i in common:
-        b, n = base[i], new[i]
-        if (b.result is None and n.result is None) or "missing" in (b.status, n.status):
-            continue
+    for i, b, n in compared:
         d = accuracy_diff(b, n, tol)
         if d:
             result["accuracy"].append({

@@ -20,7 +20,7 @@ cmake --build "$build" -j2
 # --no-tests=error: a build that registers no test at all is a failure, not a pass.
 ctest --test-dir "$build" --output-on-failure -j2 --no-tests=error
 
-# Sanitizer build (ASan + UBSan, as the "sanitize" preset: RelWithDebInfo, no micro-benchmarks).
+# Sanitizer build (ASan + UBSan, the "sanitize" preset: RelWithDebInfo at -O1 -g1, no micro-benchmarks).
 # Only the GoogleTest executable, the fuzz-corpus replay and the program are built. CTest runs the
 # GoogleTest suite and the replay, but the validation runs (tests/test_validation.cpp) for one
 # solver only, pcisph: the other solvers' runs repeat the same metric code and took four of the
@@ -32,8 +32,7 @@ ctest --test-dir "$build" --output-on-failure -j2 --no-tests=error
 # of a 740 s run on two cores, at -O1 -g1 it takes 200 s and the tests 51 s instead of 47 s.
 san="${SPHBENCH_SANITIZE_DIR:-build/sanitize}"
 echo "test: ASan + UBSan build in $san"
-cmake -S . -B "$san" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPHBENCH_SANITIZE=ON -DSPHBENCH_BUILD_BENCHMARKS=OFF \
-  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
+cmake --preset sanitize -B "$san"  # the preset (CMakePresets.json) holds the flags, -B the folder
 cmake --build "$san" -j2 --target sphbench_tests sphbench_fuzz_replay sphbench
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:strict_init_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"

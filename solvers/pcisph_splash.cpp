@@ -34,7 +34,7 @@ class PcisphSplash final : public PredictorCorrector<D> {
       return;
     }
     const Real* rho = this->m_rho_pred.data();
-    const Real* div = this->m_div_pred.data();  // filled with rho (needs_divergence)
+    const Real* div = this->m_div_pred.data();  // filled in the density pass (needs_divergence)
     const Real rho0 = s.rho0;
     const bool use_max = m_term == ErrorTerm::max;
     m_from_div.resize(size_t(n));
