@@ -18,6 +18,45 @@ enum class KernelType { cubic_spline, wendland_c2 };
 KernelType parse_kernel_type(const std::string& name);  // throws std::invalid_argument
 const char* kernel_name(KernelType t);
 
+// The kernel with its type fixed at compile time, so that a pass's per-pair loop has no branch
+// on the type (Kernel::visit). Each piece is evaluated without a branch and the one in range
+// selected, so the loop body is straight-line code.
+template <int D, KernelType T>
+struct KernelOf {
+  Real h, inv_h, sigma;
+
+  // W(r), r >= 0.
+  Real W(Real r) const {
+    const Real q = std::min(r * inv_h, Real(1));
+    const Real s = Real(1) - q;
+    Real w;
+    if constexpr (T == KernelType::cubic_spline) {
+      const Real inner = sigma * (Real(6) * q * q * (q - Real(1)) + Real(1));
+      const Real outer = sigma * Real(2) * s * s * s;
+      w = q <= Real(0.5) ? inner : outer;
+    } else {
+      const Real s2 = s * s;
+      w = sigma * s2 * s2 * (Real(1) + Real(4) * q);
+    }
+    return r >= h ? Real(0) : w;  // compare r itself: r * (1/h) may round below 1 at r = h
+  }
+
+  // dW/dr divided by r (so that gradW = xij * dW_over_r(r)); finite at r = 0.
+  Real dW_over_r(Real r) const {
+    const Real q = std::min(r * inv_h, Real(1));
+    const Real s = Real(1) - q;
+    Real g;
+    if constexpr (T == KernelType::cubic_spline) {
+      const Real inner = sigma * inv_h * inv_h * (Real(18) * q - Real(12));  // d/dq(6q^3-6q^2)/q
+      const Real outer = -sigma * Real(6) * s * s * inv_h / r;                // r > h/2 > 0 where chosen
+      g = q <= Real(0.5) ? inner : outer;
+    } else {
+      g = -sigma * Real(20) * s * s * s * inv_h * inv_h;  // d/dq[(1-q)^4(1+4q)] = -20q(1-q)^3
+    }
+    return r >= h ? Real(0) : g;
+  }
+};
+
 template <int D>
 struct Kernel {
   static_assert(D == 2 || D == 3);
@@ -36,32 +75,18 @@ struct Kernel {
       sigma = Real((D == 2 ? 7.0 / pi : 21.0 / (2.0 * pi)) / hd);
   }
 
-  // W(r), r >= 0.
-  Real W(Real r) const {
-    if (r >= h) return 0;  // compare r itself: r * (1/h) may round below 1 at r = h
-    const Real q = std::min(r * inv_h, Real(1));
-    if (type == KernelType::cubic_spline) {
-      if (q <= Real(0.5)) return sigma * (Real(6) * q * q * (q - Real(1)) + Real(1));
-      const Real s = Real(1) - q;
-      return sigma * Real(2) * s * s * s;
-    }
-    const Real s = Real(1) - q;
-    const Real s2 = s * s;
-    return sigma * s2 * s2 * (Real(1) + Real(4) * q);
+  // f(k) with k the KernelOf of this kernel's type: the passes branch on the type once, here.
+  template <class F>
+  decltype(auto) visit(F&& f) const {
+    if (type == KernelType::cubic_spline) return f(KernelOf<D, KernelType::cubic_spline>{h, inv_h, sigma});
+    return f(KernelOf<D, KernelType::wendland_c2>{h, inv_h, sigma});
   }
 
-  // dW/dr divided by r (so that gradW = xij * dW_over_r(r)); finite at r = 0.
+  Real W(Real r) const {
+    return visit([r](const auto& k) { return k.W(r); });
+  }
   Real dW_over_r(Real r) const {
-    if (r >= h) return 0;
-    const Real q = std::min(r * inv_h, Real(1));
-    if (type == KernelType::cubic_spline) {
-      if (q <= Real(0.5)) return sigma * inv_h * inv_h * (Real(18) * q - Real(12));  // d/dq(6q^3-6q^2)/q
-      if (r <= Real(0)) return 0;
-      const Real s = Real(1) - q;
-      return -sigma * Real(6) * s * s * inv_h / r;
-    }
-    const Real s = Real(1) - q;
-    return -sigma * Real(20) * s * s * s * inv_h * inv_h;  // d/dq[(1-q)^4(1+4q)] = -20q(1-q)^3
+    return visit([r](const auto& k) { return k.dW_over_r(r); });
   }
 
   // Gradient with respect to x_i of W(|xij|), xij = x_i - x_j.

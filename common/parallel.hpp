@@ -17,7 +17,8 @@ inline void parallel_for(Index n, F&& f) {
 
 inline constexpr Index reduction_block = 1024;
 
-// Sum of value(i) over [0, n) in double, deterministic for any thread count.
+// Sum of value(i) over [0, n) in double, deterministic for any thread count. value(i) is called
+// once per i, in parallel, so it may also write slot i (a pass and its reduction in one loop).
 template <class F>
 inline double deterministic_sum(Index n, F&& value) {
   const Index blocks = (n + reduction_block - 1) / reduction_block;

@@ -67,30 +67,48 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
   const Vec<D>* a_other = this->m_a_other.data();
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* v = s.fluid.v.data();
-  parallel_for(n, [&](Index i) {
+  const Real inv_rho0 = Real(1) / s.rho0;
+  const Real keep = assign_pressure() ? Real(0) : Real(1);
+  Vec<D>* x_pred = m_x_pred.data();
+  Vec<D>* v_pred = m_v_pred.data();
+  const Real* rho_pred = m_rho_pred.data();
+  const Real* err = m_err.data();
+  this->m_pass_scratch.resize(size_t(n));
+  Real* pr = this->m_pass_scratch.data();
+  // v* and x* from the current a_p; runs inside the pressure-force pass (slot i only).
+  const auto predict = [&](Index i) {
+    v_pred[i] = v[i] + dt * (a_other[i] + a_p[i]);
+    x_pred[i] = x[i] + dt * v_pred[i];
+  };
+  parallel_for(n, [&](Index i) {  // p = 0 and a_p = 0 at the start of each step
     p[i] = 0;
     a_p[i].setZero();
+    predict(i);
   });
-  const Real inv_rho0 = Real(1) / s.rho0;
   int it = 0;
   double err_avg = 0;
   while (true) {
-    parallel_for(n, [&](Index i) {
-      m_v_pred[i] = v[i] + dt * (a_other[i] + a_p[i]);
-      m_x_pred[i] = x[i] + dt * m_v_pred[i];
-    });
     if (divergence)
-      compute_density_and_divergence(s, m_x_pred.data(), m_v_pred.data(), m_rho_pred.data(), m_div_pred.data());
+      compute_density_and_divergence(s, x_pred, v_pred, m_rho_pred.data(), m_div_pred.data());
     else
-      compute_density(s, m_x_pred.data(), m_rho_pred.data());
+      compute_density(s, x_pred, m_rho_pred.data());
     density_error(s, dt, m_err.data(), report);
-    const Real keep = assign_pressure() ? Real(0) : Real(1);
-    parallel_for(n, [&](Index i) { p[i] = std::max(Real(0), keep * p[i] + delta * m_err[i]); });
-    pressure_acceleration(s, x, m_rho_pred.data(), p, a_p, this->m_pass_scratch);
+    // One pass: the pressure update, p/rho*^2 for the force pass, and the stop rule's mean.
+    err_avg = deterministic_sum(n, [&](Index i) {
+                p[i] = std::max(Real(0), keep * p[i] + delta * err[i]);
+                pr[i] = p[i] / (rho_pred[i] * rho_pred[i]);
+                return std::max(err[i], Real(0)) * inv_rho0;
+              }) /
+              std::max<Index>(n, 1);
     ++it;
-    err_avg = deterministic_sum(n, [&](Index i) { return std::max(m_err[i], Real(0)) * inv_rho0; }) / std::max<Index>(n, 1);
-    if (it >= m_max_iterations) break;
-    if (it >= m_min_iterations && err_avg <= m_max_error) break;
+    const bool last = it >= m_max_iterations || (it >= m_min_iterations && err_avg <= m_max_error);
+    // a_p from the new pressures at the start-of-step x; unless this was the last iteration,
+    // the next iteration's v* and x* in the same loop.
+    if (last) {
+      pressure_force(s, x, pr, a_p, [](Index) {});
+      break;
+    }
+    pressure_force(s, x, pr, a_p, predict);
   }
   // The density of this step's end is predicted by the last iteration; the shared rho keeps
   // the start-of-step value (it is what the metrics measure).

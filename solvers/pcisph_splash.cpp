@@ -37,21 +37,20 @@ class PcisphSplash final : public PredictorCorrector<D> {
     const Real* div = this->m_div_pred.data();  // filled in the density pass (needs_divergence)
     const Real rho0 = s.rho0;
     const bool use_max = m_term == ErrorTerm::max;
-    m_from_div.resize(size_t(n));
-    parallel_for(n, [&](Index i) {
+    // One pass: the error, and the share of particles where e_div is the larger.
+    const double from_div = deterministic_sum(n, [&](Index i) {
       const Real e_div = rho[i] / rho0 * dt * div[i];  // [NLL24 eq. 18]
       const Real e_den = rho[i] - rho0;
       const bool div_wins = !use_max || e_div > e_den;
       err[i] = div_wins ? e_div : e_den;  // [NLL24 eq. 19]
-      m_from_div[i] = div_wins ? 1 : 0;
+      return div_wins ? 1 : 0;
     });
-    report.divergence_fraction = n ? deterministic_sum(n, [&](Index i) { return m_from_div[i]; }) / n : 0.0;
+    report.divergence_fraction = n ? from_div / n : 0.0;
   }
 
  private:
   ErrorTerm m_term;
   bool m_assign;
-  std::vector<unsigned char> m_from_div;
 };
 
 }  // namespace

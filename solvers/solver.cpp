@@ -63,7 +63,6 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   const Index n = s.fluid.size();
   m_a_other.resize(size_t(n));
   m_a_pressure.resize(size_t(n));
-  m_a_total.resize(size_t(n));
   non_pressure_acceleration(s, m_a_other.data());
   r.dt = choose_dt(s, rule);
   r.seconds.non_pressure += since(t0);
@@ -71,8 +70,7 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   solve_pressure(s, r.dt, r.pressure);
   r.seconds.pressure_solve = since(t0);
 
-  parallel_for(n, [&](Index i) { m_a_total[i] = m_a_other[i] + m_a_pressure[i]; });
-  integrate(s, m_a_total.data(), r.dt);
+  integrate(s, m_a_other.data(), m_a_pressure.data(), r.dt);
   s.t += r.dt;
   s.step += 1;
   r.seconds.integrate = since(t0);

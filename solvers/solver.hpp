@@ -80,8 +80,7 @@ class Solver {
 
   std::vector<Vec<D>> m_a_other;     // non-pressure acceleration [m/s^2]
   std::vector<Vec<D>> m_a_pressure;  // pressure acceleration [m/s^2]
-  std::vector<Vec<D>> m_a_total;
-  std::vector<Real> m_pass_scratch;  // scratch of the shared passes (pressure_acceleration)
+  std::vector<Real> m_pass_scratch;  // p / rho^2 per particle, for the pressure-force pass
 };
 
 }  // namespace sph

@@ -53,8 +53,13 @@ class Wcsph final : public Solver<D> {
     const Real B = Real(m_B), gamma = Real(m_gamma), rho0 = s.rho0;
     Real* p = s.fluid.p.data();
     const Real* rho = s.fluid.rho.data();
-    parallel_for(s.fluid.size(), [&](Index i) { p[i] = wcsph_pressure(rho[i], rho0, B, gamma); });  // [BT07 eq. 6]
-    pressure_acceleration(s, s.fluid.x.data(), rho, p, this->m_a_pressure.data(), this->m_pass_scratch);
+    this->m_pass_scratch.resize(size_t(s.fluid.size()));
+    Real* pr = this->m_pass_scratch.data();
+    parallel_for(s.fluid.size(), [&](Index i) {
+      p[i] = wcsph_pressure(rho[i], rho0, B, gamma);  // [BT07 eq. 6]
+      pr[i] = p[i] / (rho[i] * rho[i]);
+    });
+    pressure_force(s, s.fluid.x.data(), pr, this->m_a_pressure.data(), [](Index) {});
   }
   Real dt_bound(const State<D>& s, Real v_max, const TimeStepRule& rule) const override {
     return rule.cfl * s.dx / (Real(m_c) + v_max);
