@@ -1,7 +1,8 @@
 #pragma once
-// The shared SPH passes. Every pass walks the neighbour lists through for_neighbours (the one
-// neighbour loop): parallel over fluid particles i, xij and rij computed once per pair, the
-// caller's per-pair lambda inlined, writes to slot i only. Positions are a parameter, so
+// The shared SPH passes. Every pass walks the neighbour lists through for_neighbours (xij and
+// rij computed once per pair) or for_pairs (xij and the pair's slot, for the passes that read
+// the step's kernel gradients): parallel over fluid particles i, the caller's per-pair lambda
+// inlined, writes to slot i only. Positions are a parameter of the density passes, so
 // predicted-position passes reuse the start-of-step lists.
 // References: [Mon05] Monaghan 2005 (SPH, artificial viscosity);
 //             [AIAT12] Akinci et al. 2012 (boundary handling);
@@ -26,43 +27,88 @@ inline void for_neighbours(const NeighbourList& list, Index i, const Vec<D>& xi,
   }
 }
 
-// The density pass: rho_i = sum_j m W_ij + sum_b psi_b W_ib, self included. With `div` (the
-// improved-splash error [NLL24 eq. 18]) the same walk over the lists also sums the velocity
-// divergence term
-//   div_i = sum_j m (v_i - v_j) . gradW_ij + sum_b psi_b v_i . gradW_ib   (v_b = 0),
-// and rho is the same sum either way. The choice is a template argument and the kernel's type
-// is fixed before the loop (Kernel::visit): no branch on either per pair.
-template <int D, bool WithDivergence>
-inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Real* rho, Real* div) {
+// Calls f(k, j, xij) for every neighbour j of particle i in `list`, k the pair's slot in
+// list.indices: the loop of the passes that read a per-pair value computed earlier (no distance).
+template <int D, class F>
+inline void for_pairs(const NeighbourList& list, Index i, const Vec<D>& xi, const Vec<D>* xj, F&& f) {
+  const Index* idx = list.indices.data();
+  for (Index k = list.offsets[i], end = list.offsets[i + 1]; k < end; ++k) {
+    const Index j = idx[k];
+    f(k, j, (xi - xj[j]).eval());
+  }
+}
+
+// Kernel gradients of the start-of-step pairs. The viscosity pass and every pressure-force pass
+// of a step walk the same lists at the same positions (the start-of-step x), so dW/dr / r of
+// each fluid pair and the boundary's gradient sum are evaluated once per step, in the
+// start-of-step density pass, instead of once per pass.
+template <int D>
+struct StepGradients {
+  std::vector<Real> ff;          // dW/dr / r of each fluid pair at x, parallel to State::ff.indices
+  std::vector<Vec<D>> boundary;  // sum_b psi_b gradW_ib at x, per fluid particle
+};
+
+// The density pass: rho_i = sum_j m W_ij + sum_b psi_b W_ib, self included. The same walk over
+// the lists can also compute, by template argument (no branch per pair):
+//  - Extra::divergence: the velocity divergence term of the improved-splash error [NLL24 eq. 18]
+//      div_i = sum_j m (v_i - v_j) . gradW_ij + sum_b psi_b v_i . gradW_ib   (v_b = 0);
+//  - Extra::gradients: the step's StepGradients (at the start-of-step positions).
+// rho is the same sum in every mode. The kernel's type is fixed before the loop (Kernel::visit).
+enum class DensityExtra { none, divergence, gradients };
+
+template <int D, DensityExtra Extra>
+inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Real* rho, Real* div,
+                         StepGradients<D>* grad) {
+  constexpr bool with_div = Extra == DensityExtra::divergence;
+  constexpr bool with_grad = Extra == DensityExtra::gradients;
   const Vec<D>* xb = s.boundary.x.data();
   const Real* psi = s.boundary.psi.data();
   const Real W0 = s.kernel.W0();
+  Real* g_ff = nullptr;
+  Vec<D>* g_b = nullptr;
+  if constexpr (with_grad) {
+    grad->ff.resize(s.ff.total());
+    grad->boundary.resize(size_t(s.fluid.size()));
+    g_ff = grad->ff.data();
+    g_b = grad->boundary.data();
+  }
   s.kernel.visit([&](const auto& K) {
     parallel_for(s.fluid.size(), [&](Index i) {
       Real fluid = W0, fluid_div = 0;
+      Index k = s.ff.offsets[i];  // the pair's slot (for_neighbours walks the row in order)
       for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
         fluid += K.W(rij);
-        if constexpr (WithDivergence) fluid_div += (v[i] - v[j]).dot(xij * K.dW_over_r(rij));
+        if constexpr (with_div) fluid_div += (v[i] - v[j]).dot(xij * K.dW_over_r(rij));
+        if constexpr (with_grad) g_ff[k++] = K.dW_over_r(rij);
       });
       Real bnd = 0, bnd_div = 0;
+      Vec<D> bnd_grad = Vec<D>::Zero();
       for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) {
         bnd += psi[b] * K.W(rib);
-        if constexpr (WithDivergence) bnd_div += psi[b] * v[i].dot(xib * K.dW_over_r(rib));
+        if constexpr (with_div) bnd_div += psi[b] * v[i].dot(xib * K.dW_over_r(rib));
+        if constexpr (with_grad) bnd_grad += (psi[b] * K.dW_over_r(rib)) * xib;
       });
       rho[i] = s.mass * fluid + bnd;
-      if constexpr (WithDivergence) div[i] = s.mass * fluid_div + bnd_div;
+      if constexpr (with_div) div[i] = s.mass * fluid_div + bnd_div;
+      if constexpr (with_grad) g_b[i] = bnd_grad;
     });
   });
 }
 
 template <int D>
 inline void compute_density(const State<D>& s, const Vec<D>* x, Real* rho) {
-  density_pass<D, false>(s, x, nullptr, rho, nullptr);
+  density_pass<D, DensityExtra::none>(s, x, nullptr, rho, nullptr, nullptr);
 }
 
 template <int D>
 inline void compute_density_and_divergence(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Real* rho, Real* div) {
-  density_pass<D, true>(s, x, v, rho, div);
+  density_pass<D, DensityExtra::divergence>(s, x, v, rho, div, nullptr);
+}
+
+// rho at the start-of-step positions (into s.fluid.rho) and the step's gradients, one pass.
+template <int D>
+inline void compute_density_and_gradients(State<D>& s, StepGradients<D>& grad) {
+  density_pass<D, DensityExtra::gradients>(s, s.fluid.x.data(), nullptr, s.fluid.rho.data(), nullptr, &grad);
 }
 
 // a_i = g + 2(d+2) nu sum_j (m/rho_ij) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) gradW_ij  [Mon05]
@@ -70,58 +116,41 @@ inline void compute_density_and_divergence(const State<D>& s, const Vec<D>* x, c
 // rho_j; the pair-averaged density makes each pair's forces equal and opposite, so that total
 // momentum is conserved, and equals rho_j wherever the density is uniform.
 template <int D>
-inline void non_pressure_acceleration(const State<D>& s, Vec<D>* a) {
+inline void non_pressure_acceleration(const State<D>& s, const StepGradients<D>& grad, Vec<D>* a) {
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* v = s.fluid.v.data();
   const Real* rho = s.fluid.rho.data();
+  const Real* g = grad.ff.data();
   const Real coef = Real(2 * (D + 2)) * s.viscosity * s.mass;
   const Real eps = Real(0.01) * s.h * s.h;
-  s.kernel.visit([&](const auto& K) {
-    parallel_for(s.fluid.size(), [&](Index i) {
-      Vec<D> visc = Vec<D>::Zero();
-      if (coef != Real(0))
-        for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
-          const Real vx = (v[i] - v[j]).dot(xij);
-          visc += (Real(2) * vx / ((rho[i] + rho[j]) * (rij * rij + eps))) * (xij * K.dW_over_r(rij));
-        });
-      a[i] = s.gravity + coef * visc;
-    });
-  });
-}
-
-// a_i = -sum_j m (pr_i + pr_j) gradW_ij - sum_b psi_b (2 pr_i) gradW_ib, pr = p / rho^2 given
-// per particle, the boundary carrying the mirrored pressure and density of i [AIAT12 eq. 10].
-// then(i) runs right after a_i is written, in the same loop (a caller's per-particle work on
-// slot i that would otherwise be a pass of its own).
-template <int D, class Then>
-inline void pressure_force(const State<D>& s, const Vec<D>* x, const Real* pr, Vec<D>* a, Then&& then) {
-  const Vec<D>* xb = s.boundary.x.data();
-  const Real* psi = s.boundary.psi.data();
-  s.kernel.visit([&](const auto& K) {
-    parallel_for(s.fluid.size(), [&](Index i) {
-      const Real pi = pr[i];
-      Vec<D> fluid = Vec<D>::Zero();
-      for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
-        fluid += ((pi + pr[j]) * K.dW_over_r(rij)) * xij;
+  parallel_for(s.fluid.size(), [&](Index i) {
+    Vec<D> visc = Vec<D>::Zero();
+    if (coef != Real(0))
+      for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) {
+        const Real vx = (v[i] - v[j]).dot(xij);
+        visc += (Real(2) * vx / ((rho[i] + rho[j]) * (xij.squaredNorm() + eps))) * (xij * g[k]);
       });
-      Vec<D> bnd = Vec<D>::Zero();
-      for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) { bnd += (psi[b] * K.dW_over_r(rib)) * xib; });
-      a[i] = -s.mass * fluid - (Real(2) * pi) * bnd;
-      then(i);
-    });
+    a[i] = s.gravity + coef * visc;
   });
 }
 
-// The same from p and rho: p/rho^2 is computed once per particle (into `scratch`), not once
-// per pair.
-template <int D>
-inline void pressure_acceleration(const State<D>& s, const Vec<D>* x, const Real* rho, const Real* p, Vec<D>* a,
-                                  std::vector<Real>& scratch) {
-  const Index n = s.fluid.size();
-  scratch.resize(size_t(n));
-  Real* pr = scratch.data();
-  parallel_for(n, [&](Index i) { pr[i] = p[i] / (rho[i] * rho[i]); });
-  pressure_force(s, x, pr, a, [](Index) {});
+// a_i = -sum_j m (pr_i + pr_j) gradW_ij - sum_b psi_b (2 pr_i) gradW_ib at the start-of-step
+// positions, pr = p / rho^2 given per particle, the boundary carrying the mirrored pressure and
+// density of i [AIAT12 eq. 10]; the gradients are the step's (StepGradients), so the pass
+// evaluates no kernel. then(i) runs right after a_i is written, in the same loop (a caller's
+// per-particle work on slot i that would otherwise be a pass of its own).
+template <int D, class Then>
+inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, Vec<D>* a, Then&& then) {
+  const Vec<D>* x = s.fluid.x.data();
+  const Real* g = grad.ff.data();
+  const Vec<D>* g_b = grad.boundary.data();
+  parallel_for(s.fluid.size(), [&](Index i) {
+    const Real pi = pr[i];
+    Vec<D> fluid = Vec<D>::Zero();
+    for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { fluid += ((pi + pr[j]) * g[k]) * xij; });
+    a[i] = -s.mass * fluid - (Real(2) * pi) * g_b[i];
+    then(i);
+  });
 }
 
 // Symplectic Euler with a = a_other + a_pressure: v += dt a; x += dt v.

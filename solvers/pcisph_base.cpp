@@ -105,10 +105,10 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
     // a_p from the new pressures at the start-of-step x; unless this was the last iteration,
     // the next iteration's v* and x* in the same loop.
     if (last) {
-      pressure_force(s, x, pr, a_p, [](Index) {});
+      pressure_force(s, this->m_grad, pr, a_p, [](Index) {});
       break;
     }
-    pressure_force(s, x, pr, a_p, predict);
+    pressure_force(s, this->m_grad, pr, a_p, predict);
   }
   // The density of this step's end is predicted by the last iteration; the shared rho keeps
   // the start-of-step value (it is what the metrics measure).

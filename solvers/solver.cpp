@@ -47,7 +47,7 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   s.update_neighbours();
   r.seconds.neighbour_search = since(t0);
 
-  compute_density(s, s.fluid.x.data(), s.fluid.rho.data());
+  compute_density_and_gradients(s, m_grad);
   r.seconds.non_pressure = since(t0);
 
   r.density = density_errors(s);
@@ -63,7 +63,7 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   const Index n = s.fluid.size();
   m_a_other.resize(size_t(n));
   m_a_pressure.resize(size_t(n));
-  non_pressure_acceleration(s, m_a_other.data());
+  non_pressure_acceleration(s, m_grad, m_a_other.data());
   r.dt = choose_dt(s, rule);
   r.seconds.non_pressure += since(t0);
 

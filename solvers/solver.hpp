@@ -12,6 +12,7 @@
 
 #include "common/json_reader.hpp"
 #include "common/metrics.hpp"
+#include "common/sph_passes.hpp"
 #include "common/state.hpp"
 
 namespace sph {
@@ -80,6 +81,7 @@ class Solver {
 
   std::vector<Vec<D>> m_a_other;     // non-pressure acceleration [m/s^2]
   std::vector<Vec<D>> m_a_pressure;  // pressure acceleration [m/s^2]
+  StepGradients<D> m_grad;           // the step's kernel gradients at the start-of-step positions
   std::vector<Real> m_pass_scratch;  // p / rho^2 per particle, for the pressure-force pass
 };
 

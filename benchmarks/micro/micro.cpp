@@ -85,12 +85,13 @@ BENCHMARK(BM_DensityPass)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark:
 
 void BM_PressureForcePass(benchmark::State& st) {
   State<3> s = build_state<3>(block_3d(st.range(0)));
-  compute_density(s, s.fluid.x.data(), s.fluid.rho.data());
-  for (Index i = 0; i < s.fluid.size(); ++i) s.fluid.p[i] = Real(100 + i % 7);
+  StepGradients<3> grad;  // computed once per step by the solvers, outside this pass
+  compute_density_and_gradients(s, grad);
+  std::vector<Real> pr(size_t(s.fluid.size()));
+  for (Index i = 0; i < s.fluid.size(); ++i) pr[i] = Real(100 + i % 7) / (s.fluid.rho[i] * s.fluid.rho[i]);
   std::vector<Vec<3>> a(size_t(s.fluid.size()));
-  std::vector<Real> scratch;  // p / rho^2, kept across calls as a solver keeps it
   for (auto _ : st) {
-    pressure_acceleration(s, s.fluid.x.data(), s.fluid.rho.data(), s.fluid.p.data(), a.data(), scratch);
+    pressure_force(s, grad, pr.data(), a.data(), [](Index) {});
     benchmark::DoNotOptimize(a.data());
   }
   st.counters["particles/s"] = benchmark::Counter(double(s.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
