@@ -9,7 +9,10 @@
 //   rho_err = error_term(...);  p = max(0, update(p, delta rho_err))
 //   a_p = -sum_j m (p_i/rho*_i^2 + p_j/rho*_j^2) gradW_ij - boundary term, at the start-of-step x
 // until at least min_iterations are done and mean_i max(rho_err_i, 0) / rho0 <= max_density_error,
-// or max_iterations are reached.
+// or max_iterations are reached. An iteration is four passes, two of them over the lists: the
+// density (with the leaf's divergence when it needs it); the leaf's error; the pressure update
+// fused with p/rho*^2 and the stop rule's mean; the pressure force (from the step's gradients,
+// StepGradients: no kernel evaluation) fused with the next iteration's prediction.
 // delta = -1 / (beta (-S.S - sum gradW.gradW)), beta = 2 (dt m / rho0)^2, on the prototype
 // particle's full lattice, recomputed whenever dt changes [SP09 eq. 8].
 // References: [SP09] Solenthaler & Pajarola 2009, "Predictive-corrective incompressible SPH";
