@@ -4,9 +4,13 @@
 //   kernel evaluation; neighbour rebuild (2D and 3D, 8k / 64k / 512k, fluid only and with the
 //   boundary); one density pass; one pressure-force pass; the floor (one plain density loop plus
 //   one plain pressure-force loop, written here without the shared passes); one PCISPH iteration
-//   (the marginal cost of an iteration inside a real step); one whole step of each solver.
+//   (the marginal cost of an iteration inside a real step); one whole step of each solver; the
+//   two list passes of an iteration in the solvers' cell order and in Morton order.
 // Threads: OpenMP's default (OMP_NUM_THREADS).
 #include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cstdint>
 
 
 #include "benchmarks/driver.hpp"
@@ -97,6 +101,61 @@ void BM_PressureForcePass(benchmark::State& st) {
   st.counters["particles/s"] = benchmark::Counter(double(s.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_PressureForcePass)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// Spreads the low 21 bits of v so that two zero bits follow each (3D Morton interleave).
+std::uint64_t spread3(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+// The two list passes of a PCISPH iteration (the density, the pressure force) over one fluid
+// order: order 0 is the solvers' (cell index, x fastest, refreshed every step); order 1 is
+// Morton (Z-curve) order of the same cells, to measure what that locality would change. The
+// lists are rebuilt for the order (the grid then reaches the points through its sorted index).
+void BM_ListPassesByOrder(benchmark::State& st) {
+  State<3> s = build_state<3>(block_3d(st.range(0)));
+  s.update_neighbours();
+  const Index n = s.fluid.size();
+  const size_t pairs = s.ff.total(), boundary_pairs = s.fb.total();
+  if (st.range(1) == 1) {
+    Vec<3> lo = s.fluid.x[0];
+    for (Index i = 0; i < n; ++i) lo = lo.cwiseMin(s.fluid.x[i]);
+    std::vector<std::uint64_t> key(static_cast<size_t>(n));
+    for (Index i = 0; i < n; ++i) {
+      const Vec<3> c = (s.fluid.x[i] - lo) / s.h;
+      key[i] = spread3(std::uint64_t(c[0])) | spread3(std::uint64_t(c[1])) << 1 | spread3(std::uint64_t(c[2])) << 2;
+    }
+    std::vector<Index> order(static_cast<size_t>(n));
+    for (Index i = 0; i < n; ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](Index a, Index b) { return key[a] < key[b]; });
+    s.fluid.permute(order);
+    GridSearch<3> grid(s.h);
+    grid.build(s.fluid.x.data(), n);
+    grid.query(s.fluid.x.data(), n, true, s.ff);
+    s.boundary_grid().query(s.fluid.x.data(), n, false, s.fb);
+    if (s.ff.total() != pairs || s.fb.total() != boundary_pairs) {
+      st.SkipWithError("the Morton-order lists do not hold the same pairs");
+      return;
+    }
+  }
+  StepGradients<3> grad;
+  compute_density_and_gradients(s, grad);
+  std::vector<Real> rho(static_cast<size_t>(n)), pr(static_cast<size_t>(n));
+  for (Index i = 0; i < n; ++i) pr[i] = Real(100 + s.fluid.id[i] % 7) / (s.fluid.rho[i] * s.fluid.rho[i]);
+  std::vector<Vec<3>> a(static_cast<size_t>(n));
+  for (auto _ : st) {
+    compute_density(s, s.fluid.x.data(), rho.data());
+    pressure_force(s, grad, pr.data(), a.data(), [](Index) {});
+    benchmark::DoNotOptimize(a.data());
+  }
+  st.counters["particles/s"] = benchmark::Counter(double(n) * st.iterations(), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ListPassesByOrder)->ArgsProduct({{8000, 64000, 512000}, {0, 1}})->ArgNames({"n", "morton"})->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // The floor: one plain density loop and one plain pressure-force loop over the same lists, the
 // kernel inlined, no abstraction. One PCISPH iteration is these two passes plus per-particle
