@@ -116,7 +116,8 @@ std::uint64_t spread3(std::uint64_t v) {
 // The two list passes of a PCISPH iteration (the density, the pressure force) over one fluid
 // order: order 0 is the solvers' (cell index, x fastest, refreshed every step); order 1 is
 // Morton (Z-curve) order of the same cells, to measure what that locality would change. The
-// lists are rebuilt for the order (the grid then reaches the points through its sorted index).
+// lists are rebuilt for the order (the grid then reaches the points through its sorted index)
+// and each row sorted ascending, as the cell order's rows are.
 void BM_ListPassesByOrder(benchmark::State& st) {
   State<3> s = build_state<3>(block_3d(st.range(0)));
   s.update_neighbours();
@@ -138,6 +139,10 @@ void BM_ListPassesByOrder(benchmark::State& st) {
     grid.build(s.fluid.x.data(), n);
     grid.query(s.fluid.x.data(), n, true, s.ff);
     s.boundary_grid().query(s.fluid.x.data(), n, false, s.fb);
+    // Each row ascending, as the cell order's rows are (its 9 ranges come in memory order).
+    for (NeighbourList* list : {&s.ff, &s.fb})
+      for (Index i = 0; i < n; ++i)
+        std::sort(list->indices.begin() + list->offsets[i], list->indices.begin() + list->offsets[i + 1]);
     if (s.ff.total() != pairs || s.fb.total() != boundary_pairs) {
       st.SkipWithError("the Morton-order lists do not hold the same pairs");
       return;
