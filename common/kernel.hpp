@@ -19,8 +19,9 @@ KernelType parse_kernel_type(const std::string& name);  // throws std::invalid_a
 const char* kernel_name(KernelType t);
 
 // The kernel with its type fixed at compile time, so that a pass's per-pair loop has no branch
-// on the type (Kernel::visit). Each piece is evaluated without a branch and the one in range
-// selected, so the loop body is straight-line code.
+// on the type (Kernel::visit). Each piece is written as a value and the one in range selected
+// (no early return); g++ 12 still compiles some of the selections to branches (perf annotate of
+// the density-divergence pass shows them).
 template <int D, KernelType T>
 struct KernelOf {
   Real h, inv_h, sigma;

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <vector>
 
+#include "common/input_error.hpp"
 #include "common/parallel.hpp"
 #include "common/state.hpp"
 
@@ -46,6 +47,10 @@ template <int D>
 struct StepGradients {
   std::vector<Real> ff;          // dW/dr / r of each fluid pair at x, parallel to State::ff.indices
   std::vector<Vec<D>> boundary;  // sum_b psi_b gradW_ib at x, per fluid particle
+
+  // Whether these are sized for s's current lists (a list rebuild without a new density pass
+  // leaves them stale; this catches it whenever the pair count changed).
+  bool fits(const State<D>& s) const { return ff.size() == s.ff.total() && boundary.size() == size_t(s.fluid.size()); }
 };
 
 // The density pass: rho_i = sum_j m W_ij + sum_b psi_b W_ib, self included. The same walk over
@@ -120,6 +125,7 @@ inline void non_pressure_acceleration(const State<D>& s, const StepGradients<D>&
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* v = s.fluid.v.data();
   const Real* rho = s.fluid.rho.data();
+  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
   const Real* g = grad.ff.data();
   const Real coef = Real(2 * (D + 2)) * s.viscosity * s.mass;
   const Real eps = Real(0.01) * s.h * s.h;
@@ -141,6 +147,7 @@ inline void non_pressure_acceleration(const State<D>& s, const StepGradients<D>&
 // per-particle work on slot i that would otherwise be a pass of its own).
 template <int D, class Then>
 inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, Vec<D>* a, Then&& then) {
+  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
   const Vec<D>* x = s.fluid.x.data();
   const Real* g = grad.ff.data();
   const Vec<D>* g_b = grad.boundary.data();

@@ -17,7 +17,8 @@ cmake --build "$out" --target sphbench_common sphbench_solvers -j2 --clean-first
   { tail -20 "$out/report.txt"; exit 1; }
 echo "vec_report: whole report in $out/report.txt; loops of common/ and solvers/:"
 # Lines look like "/path/common/sph_passes.hpp:21:64: missed: not vectorized: control flow in loop."
-grep -E '/(common|solvers)/[A-Za-z_]+\.(hpp|cpp):[0-9]+:[0-9]+: (optimized: loop vectorized|missed: not vectorized)' "$out/report.txt" |
+# or "...: missed: couldn't vectorize loop" (the reason then follows on the next lines of the report).
+grep -E '/(common|solvers)/[A-Za-z_]+\.(hpp|cpp):[0-9]+:[0-9]+: (optimized: loop vectorized|missed: not vectorized|missed: couldn.t vectorize loop)' "$out/report.txt" |
   sed -E -e 's#^.*/((common|solvers)/[A-Za-z_]+\.(hpp|cpp)):([0-9]+):[0-9]+: (optimized|missed): #\1:\4 #' \
          -e 's#(not vectorized: [^:]*).*#\1#' -e 's#(loop vectorized using [0-9]+ byte vectors).*#\1#' |
   sort | uniq -c | sort -k2,2V -k1,1nr

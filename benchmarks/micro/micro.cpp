@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <numeric>
 
 
 #include "benchmarks/driver.hpp"
@@ -87,12 +88,19 @@ void BM_DensityPass(benchmark::State& st) {
 }
 BENCHMARK(BM_DensityPass)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// The pressure-force pass's inputs for s's current lists: the step's gradients (computed once
+// per step by the solvers, outside the pass) and p / rho^2 from a fixed pressure pattern.
+void force_pass_inputs(State<3>& s, StepGradients<3>& grad, std::vector<Real>& pr) {
+  compute_density_and_gradients(s, grad);
+  pr.resize(size_t(s.fluid.size()));
+  for (Index i = 0; i < s.fluid.size(); ++i) pr[i] = Real(100 + s.fluid.id[i] % 7) / (s.fluid.rho[i] * s.fluid.rho[i]);
+}
+
 void BM_PressureForcePass(benchmark::State& st) {
   State<3> s = build_state<3>(block_3d(st.range(0)));
-  StepGradients<3> grad;  // computed once per step by the solvers, outside this pass
-  compute_density_and_gradients(s, grad);
-  std::vector<Real> pr(size_t(s.fluid.size()));
-  for (Index i = 0; i < s.fluid.size(); ++i) pr[i] = Real(100 + i % 7) / (s.fluid.rho[i] * s.fluid.rho[i]);
+  StepGradients<3> grad;
+  std::vector<Real> pr;
+  force_pass_inputs(s, grad, pr);
   std::vector<Vec<3>> a(size_t(s.fluid.size()));
   for (auto _ : st) {
     pressure_force(s, grad, pr.data(), a.data(), [](Index) {});
@@ -132,7 +140,7 @@ void BM_ListPassesByOrder(benchmark::State& st) {
       key[i] = spread3(std::uint64_t(c[0])) | spread3(std::uint64_t(c[1])) << 1 | spread3(std::uint64_t(c[2])) << 2;
     }
     std::vector<Index> order(static_cast<size_t>(n));
-    for (Index i = 0; i < n; ++i) order[i] = i;
+    std::iota(order.begin(), order.end(), Index(0));
     std::stable_sort(order.begin(), order.end(), [&](Index a, Index b) { return key[a] < key[b]; });
     s.fluid.permute(order);
     GridSearch<3> grid(s.h);
@@ -149,9 +157,8 @@ void BM_ListPassesByOrder(benchmark::State& st) {
     }
   }
   StepGradients<3> grad;
-  compute_density_and_gradients(s, grad);
-  std::vector<Real> rho(static_cast<size_t>(n)), pr(static_cast<size_t>(n));
-  for (Index i = 0; i < n; ++i) pr[i] = Real(100 + s.fluid.id[i] % 7) / (s.fluid.rho[i] * s.fluid.rho[i]);
+  std::vector<Real> pr, rho(static_cast<size_t>(n));
+  force_pass_inputs(s, grad, pr);
   std::vector<Vec<3>> a(static_cast<size_t>(n));
   for (auto _ : st) {
     compute_density(s, s.fluid.x.data(), rho.data());
