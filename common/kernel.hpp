@@ -19,9 +19,13 @@ KernelType parse_kernel_type(const std::string& name);  // throws std::invalid_a
 const char* kernel_name(KernelType t);
 
 // The kernel with its type fixed at compile time, so that a pass's per-pair loop has no branch
-// on the type (Kernel::visit). Each piece is written as a value and the one in range selected
-// (no early return); g++ 12 still compiles some of the selections to branches (perf annotate of
-// the density-divergence pass shows them).
+// on the type (Kernel::visit). The cubic spline's two pieces are both computed and the one in
+// range taken as their minimum, which is exact: on [0, 1/2] the outer piece exceeds the inner by
+// 8 (1/2 - q)^3 >= 0 (W) and by 6 q (1 - 2q) sigma/h^2 >= 0 (dW/dr / r, with r clamped to h/2
+// there), on [1/2, 1] the inner exceeds the outer by 8 (q - 1/2)^3 and 6 (2q - 1)^2 / q sigma/h^2.
+// A min compiles to vminss with no branch; the former `q <= 1/2 ? inner : outer` with the division
+// inside made g++ 12 branch on every pair, about half of them mispredicted (perf annotate of the
+// density-divergence pass).
 template <int D, KernelType T>
 struct KernelOf {
   Real h, inv_h, sigma;
@@ -34,7 +38,7 @@ struct KernelOf {
     if constexpr (T == KernelType::cubic_spline) {
       const Real inner = sigma * (Real(6) * q * q * (q - Real(1)) + Real(1));
       const Real outer = sigma * Real(2) * s * s * s;
-      w = q <= Real(0.5) ? inner : outer;
+      w = std::min(inner, outer);
     } else {
       const Real s2 = s * s;
       w = sigma * s2 * s2 * (Real(1) + Real(4) * q);
@@ -48,9 +52,9 @@ struct KernelOf {
     const Real s = Real(1) - q;
     Real g;
     if constexpr (T == KernelType::cubic_spline) {
-      const Real inner = sigma * inv_h * inv_h * (Real(18) * q - Real(12));  // d/dq(6q^3-6q^2)/q
-      const Real outer = -sigma * Real(6) * s * s * inv_h / r;                // r > h/2 > 0 where chosen
-      g = q <= Real(0.5) ? inner : outer;
+      const Real inner = sigma * inv_h * inv_h * (Real(18) * q - Real(12));           // d/dq(6q^3-6q^2)/q
+      const Real outer = -sigma * Real(6) * s * s * inv_h / std::max(r, Real(0.5) * h);  // unchanged for r > h/2
+      g = std::min(inner, outer);
     } else {
       g = -sigma * Real(20) * s * s * s * inv_h * inv_h;  // d/dq[(1-q)^4(1+4q)] = -20q(1-q)^3
     }
