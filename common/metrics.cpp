@@ -16,10 +16,29 @@ DensityErrors density_errors(const State<D>& s) {
   if (n == 0) return e;
   const Real rho0 = s.rho0;
   const Real* rho = s.fluid.rho.data();
-  e.avg = deterministic_sum(n, [&](Index i) { return compression_error(rho[i], rho0); }) / n;
-  e.abs = deterministic_sum(n, [&](Index i) { return std::abs(rho[i] - rho0) / rho0; }) / n;
-  e.signed_ = deterministic_sum(n, [&](Index i) { return (rho[i] - rho0) / rho0; }) / n;
-  e.max = parallel_max(n, [&](Index i) { return compression_error(rho[i], rho0); });
+  // One pass; each sum is the deterministic_sum of its values (deterministic_reduce).
+  struct Acc {
+    double avg = 0, abs = 0, signed_ = 0, max = 0;
+  };
+  const Acc t = deterministic_reduce(
+      n, Acc{},
+      [&](Acc& a, Index i) {
+        const Real c = compression_error(rho[i], rho0);
+        a.avg += double(c);
+        a.abs += double(std::abs(rho[i] - rho0) / rho0);
+        a.signed_ += double((rho[i] - rho0) / rho0);
+        a.max = std::max(a.max, double(c));
+      },
+      [](Acc& total, const Acc& a) {
+        total.avg += a.avg;
+        total.abs += a.abs;
+        total.signed_ += a.signed_;
+        total.max = std::max(total.max, a.max);
+      });
+  e.avg = t.avg / n;
+  e.abs = t.abs / n;
+  e.signed_ = t.signed_ / n;
+  e.max = t.max;
   return e;
 }
 
@@ -126,10 +145,31 @@ StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, 
                           const FrontGauge* front) {
   StepMetrics m;
   m.density = e;
-  m.splash_fraction = splash_fraction(s);
-  m.kinetic_energy = kinetic_energy(s);
-  m.potential_energy = potential_energy(s);
-  m.v_max = max_speed(s);
+  // The splash fraction, the two energies and the largest speed in one pass: the same numbers
+  // as splash_fraction, kinetic_energy, potential_energy and max_speed (deterministic_reduce).
+  struct Acc {
+    double splashed = 0, v2 = 0, gx = 0, v2_max = 0;
+  };
+  const Index n = s.fluid.size();
+  const Acc t = deterministic_reduce(
+      n, Acc{},
+      [&](Acc& a, Index i) {
+        const Real v2 = s.fluid.v[i].squaredNorm();
+        a.splashed += is_connected(s, i) ? 0.0 : 1.0;
+        a.v2 += double(v2);
+        a.gx += double(s.gravity.dot(s.fluid.x[i]));
+        a.v2_max = std::max(a.v2_max, double(v2));
+      },
+      [](Acc& total, const Acc& a) {
+        total.splashed += a.splashed;
+        total.v2 += a.v2;
+        total.gx += a.gx;
+        total.v2_max = std::max(total.v2_max, a.v2_max);
+      });
+  m.splash_fraction = n ? t.splashed / n : 0.0;
+  m.kinetic_energy = 0.5 * s.mass * t.v2;
+  m.potential_energy = -double(s.mass) * t.gx;
+  m.v_max = Real(std::sqrt(t.v2_max));
   for (auto& p : probes) m.probe_pressure.push_back(probe_pressure(s, p));
   if (front) {
     m.has_front = true;

@@ -35,6 +35,27 @@ inline double deterministic_sum(Index n, F&& value) {
   return s;
 }
 
+// Several sums (and maxima) of one pass: acc(a, i) adds particle i's values into the block's
+// accumulator a (a copy of zero), and the blocks are folded in order with fold(total, a). With
+// sums in double added one particle at a time within a block and block by block in fold, each
+// sum is bit for bit the deterministic_sum of its values; a maximum is order-independent. One
+// parallel region instead of one per quantity.
+template <class Acc, class F, class Fold>
+inline Acc deterministic_reduce(Index n, const Acc& zero, F&& acc, Fold&& fold) {
+  const Index blocks = (n + reduction_block - 1) / reduction_block;
+  std::vector<Acc> partial(static_cast<size_t>(blocks), zero);
+#pragma omp parallel for schedule(static)
+  for (Index b = 0; b < blocks; ++b) {
+    Acc a = zero;
+    const Index end = std::min(n, (b + 1) * reduction_block);
+    for (Index i = b * reduction_block; i < end; ++i) acc(a, i);
+    partial[b] = a;
+  }
+  Acc total = zero;
+  for (const Acc& a : partial) fold(total, a);
+  return total;
+}
+
 // Maximum of value(i) over [0, n) (order-independent), or lowest if n == 0.
 template <class F>
 inline double parallel_max(Index n, F&& value, double lowest = 0.0) {

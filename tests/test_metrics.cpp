@@ -259,5 +259,39 @@ TEST(Metrics, MeasureStateCollectsEverything) {
   EXPECT_EQ(m.density.avg, e.avg);
 }
 
+// measure_state and density_errors take every quantity in one pass (deterministic_reduce); each
+// must be bit for bit what its own function (one pass per quantity) gives, over several
+// reduction blocks, with splashed particles and random velocities, on 1 and 2 threads.
+TEST(Metrics, OnePassMetricsEqualTheirOwnPasses) {
+  const Real dx = Real(0.02);
+  std::vector<Vec<2>> x = fill_box<2>(cube<2>(0, 0.8), dx);  // 1600 particles: two blocks
+  for (int k = 0; k < 7; ++k) x.push_back(Vec<2>(Real(3 + k), Real(3)));  // lone droplets
+  State<2> s = make_state<2>(KernelType::cubic_spline, dx, x);
+  ASSERT_GT(s.fluid.size(), 2 * reduction_block - 600);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-2, 2);
+  for (Index i = 0; i < s.fluid.size(); ++i) s.fluid.v[i] = Vec<2>(u(rng), u(rng));
+  s.gravity = Vec<2>(Real(0.3), Real(-9.81));
+  const int saved = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    const DensityErrors e = density_errors(s);
+    const Index n = s.fluid.size();
+    const Real* rho = s.fluid.rho.data();
+    EXPECT_EQ(e.avg, deterministic_sum(n, [&](Index i) { return compression_error(rho[i], s.rho0); }) / n);
+    EXPECT_EQ(e.abs, deterministic_sum(n, [&](Index i) { return std::abs(rho[i] - s.rho0) / s.rho0; }) / n);
+    EXPECT_EQ(e.signed_, deterministic_sum(n, [&](Index i) { return (rho[i] - s.rho0) / s.rho0; }) / n);
+    EXPECT_EQ(e.max, parallel_max(n, [&](Index i) { return compression_error(rho[i], s.rho0); }));
+    EXPECT_GT(e.max, 0.0);
+    const StepMetrics m = measure_state<2>(s, {}, e);
+    EXPECT_EQ(m.splash_fraction, splash_fraction(s));
+    EXPECT_NEAR(m.splash_fraction, 7.0 / double(n), 1e-12);
+    EXPECT_EQ(m.kinetic_energy, kinetic_energy(s));
+    EXPECT_EQ(m.potential_energy, potential_energy(s));
+    EXPECT_EQ(m.v_max, double(max_speed(s)));
+  }
+  omp_set_num_threads(saved);
+}
+
 }  // namespace
 }  // namespace sph
