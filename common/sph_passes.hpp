@@ -83,14 +83,14 @@ inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Re
       Index k = s.ff.offsets[i];  // the pair's slot (for_neighbours walks the row in order)
       for_neighbours(s.ff, i, x[i], x, [&](Index j, const Vec<D>& xij, Real rij) {
         fluid += K.W(rij);
-        if constexpr (with_div) fluid_div += (v[i] - v[j]).dot(xij * K.dW_over_r(rij));
+        if constexpr (with_div) fluid_div += (v[i] - v[j]).dot(xij) * K.dW_over_r(rij);  // one product, not three
         if constexpr (with_grad) g_ff[k++] = K.dW_over_r(rij);
       });
       Real bnd = 0, bnd_div = 0;
       Vec<D> bnd_grad = Vec<D>::Zero();
       for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) {
         bnd += psi[b] * K.W(rib);
-        if constexpr (with_div) bnd_div += psi[b] * v[i].dot(xib * K.dW_over_r(rib));
+        if constexpr (with_div) bnd_div += (psi[b] * K.dW_over_r(rib)) * v[i].dot(xib);
         if constexpr (with_grad) bnd_grad += (psi[b] * K.dW_over_r(rib)) * xib;
       });
       rho[i] = s.mass * fluid + bnd;
