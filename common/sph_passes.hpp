@@ -58,7 +58,8 @@ struct StepGradients {
 //  - Extra::divergence: the velocity divergence term of the improved-splash error [NLL24 eq. 18]
 //      div_i = sum_j m (v_i - v_j) . gradW_ij + sum_b psi_b v_i . gradW_ib   (v_b = 0);
 //  - Extra::gradients: the step's StepGradients (at the start-of-step positions).
-// rho is the same sum in every mode. The kernel's type is fixed before the loop (Kernel::visit).
+// rho is the same sum in every mode (to rounding: g++ contracts the multiply-adds of each
+// instantiation differently, so a mode's rho may differ from another's in the last bits). The kernel's type is fixed before the loop (Kernel::visit).
 enum class DensityExtra { none, divergence, gradients };
 
 template <int D, DensityExtra Extra>

@@ -224,6 +224,66 @@ TEST(PcisphSplash, MaxTermRecordsBranchFraction) {
   EXPECT_GT(sum, 0.0) << "a falling block compresses on impact: e_div must win somewhere";
 }
 
+// The density pass's divergence term [NLL24 eq. 18] for a linear velocity field v = A x in a
+// 3D block against the walls: equal to a brute-force sum over every fluid and boundary particle
+// within h (v_b = 0), and, at an interior particle, to the continuity equation's
+// d rho / dt = -rho0 tr(A) (to the lattice sums' accuracy). Its density is compute_density's to rounding.
+TEST(DensityPass, DivergenceOfALinearFieldMatchesBruteForceAndContinuity) {
+  const Json j = Json::parse(R"({
+    "schema": "sphbench.scenario/1", "name": "t", "dimension": 3,
+    "container": {"min": [0, 0, 0], "max": [0.3, 0.3, 0.3]},
+    "fluid": [{"min": [0, 0, 0], "max": [0.3, 0.2, 0.3]}],
+    "spacing": 0.02, "time": {"end": 0.1}
+  })");
+  for (const char* kernel : {"cubic_spline", "wendland_c2"}) {
+    Json jk = j;
+    jk["physics"] = {{"kernel", kernel}};
+    State<3> s = build_state<3>(scenario_from(jk));
+    s.update_neighbours();
+    Eigen::Matrix3f A;
+    A << 0.3f, 0.05f, -0.02f, 0.01f, -0.1f, 0.04f, -0.03f, 0.02f, 0.2f;
+    const Index n = s.fluid.size();
+    const size_t count = static_cast<size_t>(n);
+    std::vector<Vec<3>> v(count);
+    for (Index i = 0; i < n; ++i) v[size_t(i)] = A * s.fluid.x[i];
+    std::vector<Real> rho(count), div(count), rho_plain(count);
+    compute_density_and_divergence(s, s.fluid.x.data(), v.data(), rho.data(), div.data());
+    compute_density(s, s.fluid.x.data(), rho_plain.data());
+    // The same sum; not bit for bit (g++ contracts multiply-adds differently in each mode).
+    for (size_t i = 0; i < count; ++i) ASSERT_NEAR(rho[i], rho_plain[i], 1e-6 * rho_plain[i]) << kernel << " " << i;
+    // The most interior particle (farthest from the block's faces) and one at the floor.
+    const Vec<3> centre(0.15f, 0.1f, 0.15f);
+    Index inner = 0, floor = 0;
+    for (Index i = 0; i < n; ++i) {
+      if ((s.fluid.x[i] - centre).norm() < (s.fluid.x[inner] - centre).norm()) inner = i;
+      if ((s.fluid.x[i] - Vec<3>(0.15f, 0, 0.15f)).norm() < (s.fluid.x[floor] - Vec<3>(0.15f, 0, 0.15f)).norm()) floor = i;
+    }
+    for (Index i : {inner, floor}) {
+      double brute = 0;
+      const Vec<3> xi = s.fluid.x[i];
+      for (Index k = 0; k < n; ++k) {
+        const Vec<3> xij = xi - s.fluid.x[k];
+        const double r = xij.cast<double>().norm();
+        if (k == i || r >= s.h) continue;
+        brute += double(s.mass) * (v[size_t(i)] - v[size_t(k)]).cast<double>().dot(s.kernel.gradW(xij, Real(r)).cast<double>());
+      }
+      for (Index b = 0; b < Index(s.boundary.size()); ++b) {
+        const Vec<3> xib = xi - s.boundary.x[b];
+        const double r = xib.cast<double>().norm();
+        if (r >= s.h) continue;
+        brute += double(s.boundary.psi[b]) * v[size_t(i)].cast<double>().dot(s.kernel.gradW(xib, Real(r)).cast<double>());
+      }
+      EXPECT_NEAR(div[size_t(i)], brute, 1e-4 * std::abs(brute) + 1e-3) << kernel << " particle " << i;
+    }
+    const double continuity = -double(s.rho0) * double(A.trace());
+    // The lattice's sum of x_ij (x) gradW_ij at h = 2 dx is not exactly -(rho0/m) I: measured
+    // +2.0% (cubic spline) and -5.0% (Wendland C2) here. 6% still fails a wrong sign, a lost
+    // factor or a dropped term (each off by 100% or more); the brute force above is the exact check.
+    EXPECT_NEAR(div[size_t(inner)], continuity, 0.06 * std::abs(continuity)) << kernel << " " << div[size_t(inner)];
+    ASSERT_GT(s.fb.count(floor), 0) << "the floor particle must see the wall";
+  }
+}
+
 TEST(Pcisph, DeltaFromPrototype) {
   // delta = 1 / (beta sum), beta = 2 (dt m / rho0)^2: halving dt quadruples delta.
   const double g = 1.234e9, m = 0.1, rho0 = 1000;
