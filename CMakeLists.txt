@@ -49,6 +49,11 @@ add_custom_target(sphbench_git_info
 
 if(SPHBENCH_BUILD_TESTS)
   enable_testing()
+  # The environment of every CTest test. OMP_WAIT_POLICY=passive: threads that wait at a barrier
+  # sleep instead of spinning. CTest runs two tests at a time on two cores and some tests use two
+  # OpenMP threads; with spinning waiters a loaded machine turned a 0.4 s test into a 300 s
+  # timeout (CI, stop 11; reproduced beside two busy loops: 18.7 s spinning, 1.5 s passive).
+  set(SPHBENCH_TEST_ENVIRONMENT "OMP_WAIT_POLICY=passive")
 endif()
 
 add_subdirectory(common)

@@ -1,5 +1,6 @@
 #include "common/metrics.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -9,6 +10,20 @@
 
 namespace sph {
 
+namespace {
+// K sums and one maximum of non-negative values: the block accumulator of the one-pass metrics
+// (deterministic_reduce folds the blocks in order with fold).
+template <int K>
+struct SumsAndMax {
+  std::array<double, K> sum{};
+  double max = 0;
+  void fold(const SumsAndMax& a) {
+    for (int k = 0; k < K; ++k) sum[size_t(k)] += a.sum[size_t(k)];
+    max = std::max(max, a.max);
+  }
+};
+}  // namespace
+
 template <int D>
 DensityErrors density_errors(const State<D>& s) {
   const Index n = s.fluid.size();
@@ -17,27 +32,16 @@ DensityErrors density_errors(const State<D>& s) {
   const Real rho0 = s.rho0;
   const Real* rho = s.fluid.rho.data();
   // One pass; each sum is the deterministic_sum of its values (deterministic_reduce).
-  struct Acc {
-    double avg = 0, abs = 0, signed_ = 0, max = 0;
-  };
-  const Acc t = deterministic_reduce(
-      n, Acc{},
-      [&](Acc& a, Index i) {
-        const Real c = compression_error(rho[i], rho0);
-        a.avg += double(c);
-        a.abs += double(std::abs(rho[i] - rho0) / rho0);
-        a.signed_ += double((rho[i] - rho0) / rho0);
-        a.max = std::max(a.max, double(c));
-      },
-      [](Acc& total, const Acc& a) {
-        total.avg += a.avg;
-        total.abs += a.abs;
-        total.signed_ += a.signed_;
-        total.max = std::max(total.max, a.max);
-      });
-  e.avg = t.avg / n;
-  e.abs = t.abs / n;
-  e.signed_ = t.signed_ / n;
+  const SumsAndMax<3> t = deterministic_reduce(n, SumsAndMax<3>{}, [&](SumsAndMax<3>& a, Index i) {
+    const Real c = compression_error(rho[i], rho0);
+    a.sum[0] += double(c);
+    a.sum[1] += double(std::abs(rho[i] - rho0) / rho0);
+    a.sum[2] += double((rho[i] - rho0) / rho0);
+    a.max = std::max(a.max, double(c));
+  });
+  e.avg = t.sum[0] / n;
+  e.abs = t.sum[1] / n;
+  e.signed_ = t.sum[2] / n;
   e.max = t.max;
   return e;
 }
@@ -147,29 +151,18 @@ StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, 
   m.density = e;
   // The splash fraction, the two energies and the largest speed in one pass: the same numbers
   // as splash_fraction, kinetic_energy, potential_energy and max_speed (deterministic_reduce).
-  struct Acc {
-    double splashed = 0, v2 = 0, gx = 0, v2_max = 0;
-  };
   const Index n = s.fluid.size();
-  const Acc t = deterministic_reduce(
-      n, Acc{},
-      [&](Acc& a, Index i) {
-        const Real v2 = s.fluid.v[i].squaredNorm();
-        a.splashed += is_connected(s, i) ? 0.0 : 1.0;
-        a.v2 += double(v2);
-        a.gx += double(s.gravity.dot(s.fluid.x[i]));
-        a.v2_max = std::max(a.v2_max, double(v2));
-      },
-      [](Acc& total, const Acc& a) {
-        total.splashed += a.splashed;
-        total.v2 += a.v2;
-        total.gx += a.gx;
-        total.v2_max = std::max(total.v2_max, a.v2_max);
-      });
-  m.splash_fraction = n ? t.splashed / n : 0.0;
-  m.kinetic_energy = 0.5 * s.mass * t.v2;
-  m.potential_energy = -double(s.mass) * t.gx;
-  m.v_max = Real(std::sqrt(t.v2_max));
+  const SumsAndMax<3> t = deterministic_reduce(n, SumsAndMax<3>{}, [&](SumsAndMax<3>& a, Index i) {
+    const Real v2 = s.fluid.v[i].squaredNorm();
+    a.sum[0] += is_connected(s, i) ? 0.0 : 1.0;
+    a.sum[1] += double(v2);
+    a.sum[2] += double(s.gravity.dot(s.fluid.x[i]));
+    a.max = std::max(a.max, double(v2));
+  });
+  m.splash_fraction = n ? t.sum[0] / n : 0.0;  // splashed particles
+  m.kinetic_energy = 0.5 * s.mass * t.sum[1];   // sum of |v|^2
+  m.potential_energy = -double(s.mass) * t.sum[2];  // sum of g.x
+  m.v_max = Real(std::sqrt(t.max));             // largest |v|^2
   for (auto& p : probes) m.probe_pressure.push_back(probe_pressure(s, p));
   if (front) {
     m.has_front = true;

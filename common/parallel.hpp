@@ -36,12 +36,12 @@ inline double deterministic_sum(Index n, F&& value) {
 }
 
 // Several sums (and maxima) of one pass: acc(a, i) adds particle i's values into the block's
-// accumulator a (a copy of zero), and the blocks are folded in order with fold(total, a). With
+// accumulator a (a copy of zero), and the blocks are folded in order with total.fold(a). With
 // sums in double added one particle at a time within a block and block by block in fold, each
 // sum is bit for bit the deterministic_sum of its values; a maximum is order-independent. One
 // parallel region instead of one per quantity.
-template <class Acc, class F, class Fold>
-inline Acc deterministic_reduce(Index n, const Acc& zero, F&& acc, Fold&& fold) {
+template <class Acc, class F>
+inline Acc deterministic_reduce(Index n, const Acc& zero, F&& acc) {
   const Index blocks = (n + reduction_block - 1) / reduction_block;
   std::vector<Acc> partial(static_cast<size_t>(blocks), zero);
 #pragma omp parallel for schedule(static)
@@ -52,7 +52,7 @@ inline Acc deterministic_reduce(Index n, const Acc& zero, F&& acc, Fold&& fold) 
     partial[b] = a;
   }
   Acc total = zero;
-  for (const Acc& a : partial) fold(total, a);
+  for (const Acc& a : partial) total.fold(a);
   return total;
 }
 

@@ -59,7 +59,8 @@ struct StepGradients {
 //      div_i = sum_j m (v_i - v_j) . gradW_ij + sum_b psi_b v_i . gradW_ib   (v_b = 0);
 //  - Extra::gradients: the step's StepGradients (at the start-of-step positions).
 // rho is the same sum in every mode (to rounding: g++ contracts the multiply-adds of each
-// instantiation differently, so a mode's rho may differ from another's in the last bits). The kernel's type is fixed before the loop (Kernel::visit).
+// instantiation differently, so a mode's rho may differ from another's in the last bits).
+// The kernel's type is fixed before the loop (Kernel::visit).
 enum class DensityExtra { none, divergence, gradients };
 
 template <int D, DensityExtra Extra>

@@ -4,7 +4,7 @@
 add_executable(sphbench_fuzz_replay replay_main.cpp scenario_target.cpp)
 target_link_libraries(sphbench_fuzz_replay PRIVATE sphbench_driver)
 add_test(NAME fuzz.replay_corpus COMMAND sphbench_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
-set_tests_properties(fuzz.replay_corpus PROPERTIES TIMEOUT 120)
+set_tests_properties(fuzz.replay_corpus PROPERTIES TIMEOUT 120 ENVIRONMENT "${SPHBENCH_TEST_ENVIRONMENT}")
 
 option(SPHBENCH_LIBFUZZER "Build sphbench_fuzzer (clang++ with -fsanitize=fuzzer; see scripts/fuzz.sh)" OFF)
 if(SPHBENCH_LIBFUZZER)

@@ -6,12 +6,8 @@ if(SPHBENCH_TEST_SOURCES)
   add_executable(sphbench_tests ${SPHBENCH_TEST_SOURCES})
   target_link_libraries(sphbench_tests PRIVATE sphbench_driver GTest::gtest_main)
   target_compile_definitions(sphbench_tests PRIVATE SPHBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  # OMP_WAIT_POLICY=passive: threads that wait at a barrier sleep instead of spinning. CTest
-  # runs two tests at a time on two cores and some tests use two OpenMP threads; with spinning
-  # waiters a loaded machine turned a 0.4 s test into a 300 s timeout (CI, stop 11; reproduced
-  # with two busy loops beside it: 18.7 s spinning, 1.5 s passive).
   gtest_discover_tests(sphbench_tests DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=passive)
+    PROPERTIES TIMEOUT 300 ENVIRONMENT "${SPHBENCH_TEST_ENVIRONMENT}")
 endif()
 
 # Tests of the program and the files it writes (Debian's python3 with python3-jsonschema).
@@ -20,5 +16,5 @@ foreach(t ${SPHBENCH_PY_TESTS})
   get_filename_component(name ${t} NAME_WE)
   add_test(NAME py.${name} COMMAND /usr/bin/python3 ${t})
   set_tests_properties(py.${name} PROPERTIES TIMEOUT 600
-    ENVIRONMENT "SPHBENCH=$<TARGET_FILE:sphbench>;SPHBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};OMP_WAIT_POLICY=passive")
+    ENVIRONMENT "SPHBENCH=$<TARGET_FILE:sphbench>;SPHBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};${SPHBENCH_TEST_ENVIRONMENT}")
 endforeach()

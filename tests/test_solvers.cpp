@@ -258,20 +258,23 @@ TEST(DensityPass, DivergenceOfALinearFieldMatchesBruteForceAndContinuity) {
       if ((s.fluid.x[i] - centre).norm() < (s.fluid.x[inner] - centre).norm()) inner = i;
       if ((s.fluid.x[i] - Vec<3>(0.15f, 0, 0.15f)).norm() < (s.fluid.x[floor] - Vec<3>(0.15f, 0, 0.15f)).norm()) floor = i;
     }
+    // The project's oracle, BruteForceSearch, over the fluid and over the boundary.
+    BruteForceSearch<3> fluid_oracle(s.h), wall_oracle(s.h);
+    fluid_oracle.build(s.fluid.x.data(), n);
+    wall_oracle.build(s.boundary.x.data(), s.boundary.size());
     for (Index i : {inner, floor}) {
-      double brute = 0;
       const Vec<3> xi = s.fluid.x[i];
-      for (Index k = 0; k < n; ++k) {
+      NeighbourList near, walls;
+      fluid_oracle.query(&xi, 1, false, near);
+      wall_oracle.query(&xi, 1, false, walls);
+      double brute = 0;
+      for (Index k : near.row(0)) {
         const Vec<3> xij = xi - s.fluid.x[k];
-        const double r = xij.cast<double>().norm();
-        if (k == i || r >= s.h) continue;
-        brute += double(s.mass) * (v[size_t(i)] - v[size_t(k)]).cast<double>().dot(s.kernel.gradW(xij, Real(r)).cast<double>());
+        brute += double(s.mass) * (v[size_t(i)] - v[size_t(k)]).cast<double>().dot(s.kernel.gradW(xij, xij.norm()).cast<double>());
       }
-      for (Index b = 0; b < Index(s.boundary.size()); ++b) {
+      for (Index b : walls.row(0)) {
         const Vec<3> xib = xi - s.boundary.x[b];
-        const double r = xib.cast<double>().norm();
-        if (r >= s.h) continue;
-        brute += double(s.boundary.psi[b]) * v[size_t(i)].cast<double>().dot(s.kernel.gradW(xib, Real(r)).cast<double>());
+        brute += double(s.boundary.psi[b]) * v[size_t(i)].cast<double>().dot(s.kernel.gradW(xib, xib.norm()).cast<double>());
       }
       EXPECT_NEAR(div[size_t(i)], brute, 1e-4 * std::abs(brute) + 1e-3) << kernel << " particle " << i;
     }
