@@ -598,20 +598,20 @@ class WindowTest(unittest.TestCase):
 
     def test_unmeasured_window_is_no_value(self):
         sys.path.insert(0, os.path.join(SOURCE_DIR, "scripts"))
-        import report as rp
+        from sphbench_report import load as rp_load, tables as rp_tables
         samples = [{"window": w + 1, "t_start": w / 3, "t_end": (w + 1) / 3, "steps": 2, "fps": 10.0 + w,
                     "density_error_avg": d} for w, d in enumerate([0.5, 0.0, 0.7])]
         result = {"schema": "sphbench.result/1", "status": "ok", "run": {"solver": "pcisph", "time": {"end": 1.0}},
                   "summary": {"measured_steps": 2}, "samples": samples,
                   "series": {"t": [0.1, 0.8], "stride": 1}}
-        cell = rp.Cell("x", {"id": "c", "parameters": {}}, result, "x/c.json")
-        self.assertEqual(sorted(rp.window_values(cell, "density_error_avg")), [1, 3])
-        self.assertEqual(sorted(rp.window_values(cell, "fps")), [1, 2, 3])
+        cell = rp_load.Cell("x", {"id": "c", "parameters": {}}, result, "x/c.json")
+        self.assertEqual(sorted(rp_tables.window_values(cell, "density_error_avg")), [1, 3])
+        self.assertEqual(sorted(rp_tables.window_values(cell, "fps")), [1, 2, 3])
         result["series"]["stride"] = 2  # decimated series: it cannot tell, every window counts
-        self.assertEqual(sorted(rp.window_values(cell, "density_error_avg")), [1, 2, 3])
+        self.assertEqual(sorted(rp_tables.window_values(cell, "density_error_avg")), [1, 2, 3])
         for s in samples:  # a writer that gives the count per window is believed
             s["measured_steps"] = 0 if s["window"] == 3 else 1
-        self.assertEqual(sorted(rp.window_values(cell, "density_error_avg")), [1, 2])
+        self.assertEqual(sorted(rp_tables.window_values(cell, "density_error_avg")), [1, 2])
 
 
 # Independent of scripts/validate_front.py: the experiment's table and the comparisons, from the
