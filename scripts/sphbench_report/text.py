@@ -2,10 +2,22 @@
 import math
 import os
 import re
+import sys
+
+
+# A spread of at most this much relative to the mean is rounding, and shown (and written) as 0.
+# The results store doubles at full precision, so repeats that agree give the very same double
+# v; their mean, computed as fsum / n, is v rounded twice, within eps |v| of it (eps the double's
+# relative precision, 2.2e-16), and so the computed standard deviation of n equal values is at
+# most sqrt(n / (n - 1)) eps |m| <= sqrt(2) eps |m|. Four eps is above that bound and far below
+# any spread that the runs themselves make (a seed that changes the run moves a float density by
+# many of its own ulps, 1e-7 relative and more); a table showed 0.0009403 ± 1.3e-19 before.
+ROUNDING_SPREAD = 4 * sys.float_info.epsilon
 
 
 def mean_std(values):
-    """(mean, sample standard deviation or None, n) of a list of floats."""
+    """(mean, sample standard deviation or None, n) of a list of floats; the deviation is 0 when
+    it is at rounding level (ROUNDING_SPREAD) relative to the mean."""
     n = len(values)
     if n == 0:
         return None, None, 0
@@ -13,6 +25,8 @@ def mean_std(values):
         return values[0], None, 1
     m = math.fsum(values) / n
     s = math.sqrt(math.fsum((v - m) ** 2 for v in values) / (n - 1))
+    if s <= ROUNDING_SPREAD * abs(m):
+        s = 0.0
     return m, s, n
 
 

@@ -57,6 +57,27 @@ def read_vtp(path):
             raise ValueError("AppendedData: no '_' before the data")
         appended = memoryview(data)[start + 1:]
 
+    def block(element, what):
+        """(start, stop) in the appended data of an appended array's values."""
+        if appended is None:
+            raise ValueError(f"{what}: appended array but no AppendedData")
+        off = integer(element, "offset", None, what)
+        size = np.dtype(header_type).itemsize
+        if off + size > len(appended):
+            raise ValueError(f"{what}: offset {off} is outside the appended data ({len(appended)} bytes; "
+                             "truncated file?)")
+        nbytes = int(np.frombuffer(appended[off:off + size], dtype=order + header_type)[0])
+        if off + size + nbytes > len(appended):
+            raise ValueError(f"{what}: block at offset {off} needs {nbytes} bytes, the file has "
+                             f"{len(appended) - off - size} (truncated file?)")
+        return off + size, off + size + nbytes
+
+    # Every block must be whole and the data closed after the last, also for the arrays not read
+    # here: a file cut short is refused, not read in part.
+    ends = [block(e, e.get("Name") or "Points")[1] for e in piece.iter("DataArray") if e.get("format") == "appended"]
+    if ends and b"</AppendedData>" not in bytes(appended[max(ends):]):
+        raise ValueError("no </AppendedData> after the last block (truncated file?)")
+
     def array(element, what):
         """The element's values as an n x 3 float array."""
         if element is None:
@@ -69,18 +90,10 @@ def read_vtp(path):
             raise ValueError(f"{what}: expected 3 components, found {comps}")
         fmt = element.get("format")
         if fmt == "appended":
-            if appended is None:
-                raise ValueError(f"{what}: appended array but no AppendedData")
-            off = integer(element, "offset", None, what)
-            size = np.dtype(header_type).itemsize
-            if off + size > len(appended):
-                raise ValueError(f"{what}: offset {off} is outside the appended data ({len(appended)} bytes; "
-                                 "truncated file?)")
-            nbytes = int(np.frombuffer(appended[off:off + size], dtype=order + header_type)[0])
-            if off + size + nbytes > len(appended):
-                raise ValueError(f"{what}: block at offset {off} needs {nbytes} bytes, the file has "
-                                 f"{len(appended) - off - size} (truncated file?)")
-            values = np.frombuffer(appended[off + size:off + size + nbytes], dtype=order + kind)
+            start, stop = block(element, what)
+            if (stop - start) % np.dtype(kind).itemsize:
+                raise ValueError(f"{what}: a block of {stop - start} bytes is no whole number of {element.get('type')}")
+            values = np.frombuffer(appended[start:stop], dtype=order + kind)
         elif fmt == "ascii":
             values = np.array((element.text or "").split(), dtype=kind)
         else:
