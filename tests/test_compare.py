@@ -40,6 +40,16 @@ def compare_json(base, new, *extra):
     return p.returncode, (json.loads(p.stdout) if p.stdout.strip() else None), p
 
 
+def planted(new_name, cid, change):
+    """(the hydro folder, a copy named new_name whose cell cid has had change(doc) applied)."""
+    changed = copy_folder("hydro", new_name)
+    path = os.path.join(changed, cid + ".json")
+    doc = load(path)
+    change(doc)
+    save(path, doc)
+    return fx.folder("hydro"), changed
+
+
 class CompareTest(unittest.TestCase):
     def test_identical_pair_passes(self):
         hydro = fx.folder("hydro")
@@ -132,14 +142,11 @@ class CompareTest(unittest.TestCase):
         self.assertEqual(compare(single_new, single_base).returncode, 0)
 
     def test_planted_accuracy_change_is_flagged(self):
-        base = fx.folder("hydro")
-        changed = copy_folder("hydro", "hydro_accuracy")
+        def change(doc):
+            doc["summary"]["density_error_avg"] *= 1 + 1e-6
+            doc["samples"][3]["iterations_avg"] += 1
         cid = "hydrostatic_2d-pcisph_splash-error_term=max-particles=300-t1-r1"
-        path = os.path.join(changed, cid + ".json")
-        doc = load(path)
-        doc["summary"]["density_error_avg"] *= 1 + 1e-6
-        doc["samples"][3]["iterations_avg"] += 1
-        save(path, doc)
+        base, changed = planted("hydro_accuracy", cid, change)
         rc, r, p = compare_json(base, changed)
         self.assertEqual(rc, 1, p.stdout)
         self.assertEqual(r["slowdowns"], 0)
@@ -167,13 +174,10 @@ class CompareTest(unittest.TestCase):
         self.assertEqual(rc, 0, p.stdout)
 
     def test_status_change_is_an_accuracy_change(self):
-        base = fx.folder("hydro")
-        changed = copy_folder("hydro", "hydro_diverged")
+        def change(doc):
+            doc["status"], doc["reason"], doc["failed_at"] = "diverged", "planted", 0.01
         cid = "hydrostatic_2d-pcisph-particles=600-t1-r0"
-        path = os.path.join(changed, cid + ".json")
-        doc = load(path)
-        doc["status"], doc["reason"], doc["failed_at"] = "diverged", "planted", 0.01
-        save(path, doc)
+        base, changed = planted("hydro_diverged", cid, change)
         rc, r, _ = compare_json(base, changed)
         self.assertEqual(rc, 1)
         self.assertEqual([a["cell"] for a in r["accuracy"]], [cid])

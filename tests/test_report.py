@@ -19,8 +19,8 @@ import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report_fixture as fx  # noqa: E402
-from report_fixture import (DATA, SCENARIOS, SPHBENCH, compare, copy_folder, expected_groups, load, matrix_available,  # noqa: E402
-                            mean_std, read_csv, report, result_files, run, save, window_values)
+from report_fixture import (DATA, SCENARIOS, SPHBENCH, compare, copy_folder, expected_groups, load,  # noqa: E402
+                            matrix_available, mean_std, read_csv, report, result_files, run, save, window_values)
 
 
 def tearDownModule():

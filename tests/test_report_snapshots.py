@@ -164,7 +164,8 @@ class VtpReaderTest(unittest.TestCase):
             self.assertNotIn("warning", p.stderr)
         pngs = sorted(os.path.basename(p) for p in glob.glob(os.path.join(out["vtk"], "snapshots_*.png")))
         self.assertEqual(len(pngs), 2, pngs)  # splash_2d and splash_3d
-        self.assertEqual(pngs, sorted(os.path.basename(p) for p in glob.glob(os.path.join(out["vtp"], "snapshots_*.png"))))
+        self.assertEqual(pngs, sorted(os.path.basename(p)
+                                      for p in glob.glob(os.path.join(out["vtp"], "snapshots_*.png"))))
         for png in pngs:
             a, b = (matplotlib.image.imread(os.path.join(out[k], png)) for k in ("vtk", "vtp"))
             self.assertEqual(a.shape, b.shape, png)

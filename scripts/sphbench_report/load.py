@@ -172,13 +172,22 @@ class Folder:
         return str((self.index or {}).get("name") or os.path.basename(os.path.normpath(self.path)))
 
 
+def require_schema(doc, expected, path, what, other_version):
+    """InputError unless the document's schema is `expected`: other_version(schema) for another
+    version of the same kind of file, else that the file at `path` is not a `what`."""
+    schema = schema_of(doc)
+    if schema == expected:
+        return
+    if isinstance(schema, str) and schema.startswith(expected.split("/")[0] + "/"):
+        raise InputError(other_version(schema))
+    raise InputError(f"{path}: not a {what}: schema {json.dumps(schema)}, expected \"{expected}\"")
+
+
 def read_result(path, folder):
     doc = load_json(path)
-    schema = schema_of(doc)
-    if schema != RESULT_SCHEMA:
-        if isinstance(schema, str) and schema.startswith("sphbench.result/"):
-            raise InputError(f"{folder} has results of schema {schema}, this report reads {RESULT_SCHEMA} ({path})")
-        raise InputError(f"{path}: not a sphbench result: schema {json.dumps(schema)}, expected \"{RESULT_SCHEMA}\"")
+    require_schema(doc, RESULT_SCHEMA, path, "sphbench result",
+                   lambda schema: f"{folder} has results of schema {schema}, this report reads {RESULT_SCHEMA} "
+                                  f"({path})")
     for key, kind, name in (("status", str, "a string"), ("run", dict, "an object"), ("summary", dict, "an object"),
                             ("samples", list, "an array")):
         if not isinstance(doc.get(key), kind):
@@ -197,11 +206,8 @@ def load_folder(path):
     index_path = os.path.join(path, INDEX_FILE)
     if os.path.isfile(index_path):
         index = load_json(index_path)
-        schema = schema_of(index)
-        if schema != INDEX_SCHEMA:
-            if isinstance(schema, str) and schema.startswith("sphbench.matrix_index/"):
-                raise InputError(f"{path} has a matrix index of schema {schema}, this report reads {INDEX_SCHEMA}")
-            raise InputError(f"{index_path}: not a matrix index: schema {json.dumps(schema)}, expected \"{INDEX_SCHEMA}\"")
+        require_schema(index, INDEX_SCHEMA, index_path, "matrix index",
+                       lambda schema: f"{path} has a matrix index of schema {schema}, this report reads {INDEX_SCHEMA}")
         entries = index.get("cells")
         if not isinstance(entries, list):
             raise InputError(f"{index_path}: /cells: expected an array of cells")

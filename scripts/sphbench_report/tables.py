@@ -121,7 +121,8 @@ def table_markdown(name, groups):
     d = info["digits"]
     lines = [f"# {info['title']}", "",
              f"Each cell: {info['what']}; mean ± sample standard deviation over the repeats (seeds) of the "
-             "configuration, n runs (n is shown where there are several). Classic = `pcisph`; improved = "
+             "configuration (± 0: they agree to rounding), n runs (n is shown where there are several). "
+             "Classic = `pcisph`; improved = "
              "`pcisph_splash` with `error_term = max` (accumulating pressure update). Cells that diverged or "
              "failed are left out and listed under their table; – is no value (no step, or no measured step, in that "
              "window). The CSV file has the same numbers at full precision.", "", info["paper"], ""]
@@ -198,7 +199,8 @@ def section(rep):
     for name, fig in (("table1", "figure3"), ("table2", "figure4")):
         if not (rep.wanted(name) or rep.wanted(fig)):
             continue
-        groups = build_table(rep.cells_for(name) if rep.wanted(name) else rep.cells_for(fig), TABLE_INFO[name]["metric"])
+        cells = rep.cells_for(name) if rep.wanted(name) else rep.cells_for(fig)
+        groups = build_table(cells, TABLE_INFO[name]["metric"])
         if rep.wanted(name):
             text = table_markdown(name, groups)
             rep.write(name + ".md", text + "\n")

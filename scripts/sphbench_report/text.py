@@ -10,8 +10,8 @@ import sys
 # v; their mean, computed as fsum / n, is v rounded twice, within eps |v| of it (eps the double's
 # relative precision, 2.2e-16), and so the computed standard deviation of n equal values is at
 # most sqrt(n / (n - 1)) eps |m| <= sqrt(2) eps |m|. Four eps is above that bound and far below
-# any spread that the runs themselves make (a seed that changes the run moves a float density by
-# many of its own ulps, 1e-7 relative and more); a table showed 0.0009403 ± 1.3e-19 before.
+# any spread that runs which differ at all make (the paper tables' repeats, a 1% jitter apart,
+# differ per window by 0.4-45% in density error); Table 2 showed 0.0009403 ± 1.3e-19 before.
 ROUNDING_SPREAD = 4 * sys.float_info.epsilon
 
 

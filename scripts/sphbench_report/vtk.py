@@ -41,7 +41,8 @@ def read_vtp(path):
     order = {"LittleEndian": "<", "BigEndian": ">"}.get(root.get("byte_order", "LittleEndian"))
     header_type = VTK_TYPES.get(root.get("header_type", "UInt32"))
     if order is None or header_type not in ("u4", "u8"):
-        raise ValueError(f"unsupported byte_order {root.get('byte_order')!r} or header_type {root.get('header_type')!r}")
+        raise ValueError(f"unsupported byte_order {root.get('byte_order')!r} or header_type "
+                         f"{root.get('header_type')!r}")
     pieces = root.findall("PolyData/Piece")
     if len(pieces) != 1:
         raise ValueError(f"expected one PolyData Piece, found {len(pieces)}")
