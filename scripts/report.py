@@ -12,7 +12,8 @@ DIR/report, DIR the first folder):
                              (error_term max), mean +- std over repeats, per scenario
     table2.md, table2.csv    the same for density_error_avg
     figure3.png, figure4.png line plots of the two tables over the windows
-    snapshots_*.png          side-by-side particle snapshots coloured by speed (figures 1-2)
+    snapshots_*.png          side-by-side particle snapshots coloured by speed (figures 1-2), from
+                             the results' snapshot files (.vtp, VTK XML, or the older legacy .vtk)
     ablation.png/.md/.csv    density error and fps per error term and particle count
     validation.md/.csv, validation_front.png, validation_hydrostatic.png
                              the Martin & Moyce (1952) dam break and the hydrostatic tank
