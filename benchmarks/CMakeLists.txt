@@ -1,4 +1,4 @@
-add_library(sphbench_driver driver.cpp matrix.cpp)
+add_library(sphbench_driver driver.cpp matrix.cpp memory.cpp)
 target_link_libraries(sphbench_driver PUBLIC sphbench_solvers)
 
 add_executable(sphbench sphbench.cpp)

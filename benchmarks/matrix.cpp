@@ -1,13 +1,22 @@
 #include "benchmarks/matrix.hpp"
 
+#include <fcntl.h>
 #include <omp.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <optional>
 
+#include "benchmarks/memory.hpp"
 #include "common/result_io.hpp"
 
 namespace sph {
@@ -43,10 +52,48 @@ struct Axis {
 
 }  // namespace
 
+namespace {
+
+// A non-negative integer from the environment; nullopt when unset; throws when malformed.
+std::optional<long long> env_integer(const char* name) {
+  const char* v = std::getenv(name);
+  if (!v) return std::nullopt;
+  char* end = nullptr;
+  errno = 0;
+  const long long x = std::strtoll(v, &end, 10);
+  if (!*v || *end || errno || x < 0)
+    throw InputError("--shard", "", std::string("slurm: expected ") + name + " to be a non-negative integer, got '" + v + "'");
+  return x;
+}
+
+std::pair<int, int> slurm_shard() {
+  auto need = [](const char* name) {
+    const auto v = env_integer(name);
+    if (!v)
+      throw InputError("--shard", "", std::string("slurm: expected to run in a Slurm array task (sbatch --array), but ") + name +
+                                          " is not set; outside an array task use --shard I/N");
+    return *v;
+  };
+  const long long id = need("SLURM_ARRAY_TASK_ID"), lo = need("SLURM_ARRAY_TASK_MIN"), count = need("SLURM_ARRAY_TASK_COUNT");
+  const auto step = env_integer("SLURM_ARRAY_TASK_STEP");
+  const auto hi = env_integer("SLURM_ARRAY_TASK_MAX");
+  if ((step && *step != 1) || (hi && *hi - lo + 1 != count))
+    throw InputError("--shard", "", "slurm: expected a contiguous array with step 1 (such as --array=1-" + std::to_string(count) +
+                                        "), got tasks " + std::to_string(lo) + ".." + (hi ? std::to_string(*hi) : "?") + " counting " +
+                                        std::to_string(count) + "; for another array use --shard $SLURM_ARRAY_TASK_ID/N");
+  if (count < 1 || count > 1000000 || id < lo || id - lo + 1 > count)
+    throw InputError("--shard", "", "slurm: expected SLURM_ARRAY_TASK_MIN <= SLURM_ARRAY_TASK_ID < MIN + SLURM_ARRAY_TASK_COUNT, got ID " +
+                                        std::to_string(id) + ", MIN " + std::to_string(lo) + ", COUNT " + std::to_string(count));
+  return {int(id - lo + 1), int(count)};
+}
+
+}  // namespace
+
 std::pair<int, int> parse_shard(const std::string& text) {
+  if (text == "slurm") return slurm_shard();
   const auto slash = text.find('/');
   auto bad = [&]() -> std::pair<int, int> {
-    throw InputError("--shard", "", "expected I/N with integers 1 <= I <= N (for example 2/4), got '" + text + "'");
+    throw InputError("--shard", "", "expected I/N with integers 1 <= I <= N (for example 2/4) or slurm, got '" + text + "'");
   };
   if (slash == std::string::npos) return bad();
   try {
@@ -60,12 +107,12 @@ std::pair<int, int> parse_shard(const std::string& text) {
   }
 }
 
-Matrix load_matrix(const std::string& path, int threads_override) {
-  return parse_matrix(load_json_file(path), path, threads_override, load_json_file);
+Matrix load_matrix(const std::string& path, int threads_override, int default_threads) {
+  return parse_matrix(load_json_file(path), path, threads_override, load_json_file, default_threads);
 }
 
 Matrix parse_matrix(const Json& doc, const std::string& path, int threads_override,
-                    const std::function<Json(const std::string&)>& load_scenario_file) {
+                    const std::function<Json(const std::string&)>& load_scenario_file, int default_threads) {
   JsonReader reader(doc, path);
   auto r = reader.root();
   Matrix m;
@@ -209,7 +256,7 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
       bool duplicate_of_first = false;
       Json params = Json::object();
       Json doc_cell = base;
-      int threads = threads_override > 0 ? threads_override : omp_get_max_threads();
+      int threads = threads_override > 0 ? threads_override : default_threads > 0 ? default_threads : omp_get_max_threads();
       for (size_t a = 0; a < list.size(); ++a) {
         const Axis& ax = list[a];
         const Json& val = ax.values[k[a]];
@@ -300,10 +347,77 @@ std::string result_status(const std::string& file, std::string* reason) {
   }
 }
 
+std::string result_file(const std::string& out_dir, const MatrixCell& c) { return (fs::path(out_dir) / (c.id + ".json")).string(); }
+std::string failure_file(const std::string& out_dir, const MatrixCell& c) { return (fs::path(out_dir) / (c.id + ".failed")).string(); }
+
+std::string host_name() {
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  return host;
+}
+
+// The exclusive lock that serialises index writes of concurrent processes. Where the file system
+// refuses locks (some network file systems), the writes go unlocked: each is still atomic, only
+// an older index may then replace a newer one until the next write (or --finalise).
+class IndexLock {
+ public:
+  explicit IndexLock(const std::string& out_dir) {
+    m_fd = ::open((fs::path(out_dir) / ".matrix.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (m_fd >= 0)
+      while (::flock(m_fd, LOCK_EX) != 0 && errno == EINTR) {
+      }
+  }
+  ~IndexLock() {
+    if (m_fd >= 0) ::close(m_fd);  // releases the lock
+  }
+  IndexLock(const IndexLock&) = delete;
+  IndexLock& operator=(const IndexLock&) = delete;
+
+ private:
+  int m_fd = -1;
+};
+
+Json write_index(const Matrix& m, const std::string& out_dir, bool interrupted) {
+  const std::string path = (fs::path(out_dir) / "matrix.json").string();
+  IndexLock lock(out_dir);
+  Json idx = matrix_index(m, out_dir, interrupted);
+  write_json_atomic(path, idx);
+  return idx;
+}
+
+// Temporary files <name>.tmp.<host>.<pid> (result_io.cpp) whose writer is gone: on this host a
+// process that no longer exists, on any host a file over an hour old (a write takes seconds).
+// A live writer's file, here or on another host, is left alone.
+void remove_stale_temporaries(const fs::path& dir, bool recurse) {
+  const std::string host = host_name();
+  const auto now = fs::file_time_type::clock::now();
+  std::error_code ec;
+  for (auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (recurse && e.is_directory(ec) && name.size() > 10 && name.substr(name.size() - 10) == ".snapshots") {
+      remove_stale_temporaries(e.path(), false);
+      continue;
+    }
+    const size_t at = name.find(".tmp.");
+    if (at == std::string::npos || !e.is_regular_file(ec)) continue;
+    const std::string writer = name.substr(at + 5);
+    const size_t dot = writer.rfind('.');
+    const std::string writer_host = dot == std::string::npos ? "" : writer.substr(0, dot);
+    const std::string pid_text = dot == std::string::npos ? writer : writer.substr(dot + 1);
+    char* end = nullptr;
+    const long pid = std::strtol(pid_text.c_str(), &end, 10);
+    bool stale = false;
+    if (writer_host == host && pid > 0 && *end == 0 && pid != long(::getpid()))
+      stale = ::kill(pid_t(pid), 0) != 0 && errno == ESRCH;
+    const auto mtime = fs::last_write_time(e.path(), ec);
+    if (!ec && now - mtime > std::chrono::hours(1)) stale = true;
+    if (stale) fs::remove(e.path(), ec);
+  }
+}
+
 }  // namespace
 
-Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted,
-                  const std::vector<std::pair<std::string, std::string>>& failures) {
+Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted) {
   Json idx;
   idx["schema"] = matrix_index_schema;
   idx["name"] = m.name;
@@ -328,10 +442,12 @@ Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted,
     j["parameters"] = c.parameters;
     j["file"] = c.id + ".json";
     std::string reason;
-    std::string status = result_status((fs::path(out_dir) / (c.id + ".json")).string(), &reason);
-    if (status == "missing")
-      for (auto& [id, why] : failures)
-        if (id == c.id) status = "failed", reason = why;
+    std::string status = result_status(result_file(out_dir, c), &reason);
+    if (status == "missing") {
+      std::ifstream failed(failure_file(out_dir, c));
+      std::string why;
+      if (failed && std::getline(failed, why)) status = "failed", reason = why.empty() ? "failed" : why;
+    }
     j["status"] = status;
     if (!reason.empty() && status != "ok") j["reason"] = reason;
     complete &= status != "missing" && status != "failed";
@@ -343,25 +459,56 @@ Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted,
   return idx;
 }
 
+namespace {
+
+int finalise(const Matrix& m, const std::string& out_dir) {
+  const std::string index_path = (fs::path(out_dir) / "matrix.json").string();
+  check_writable(index_path, "--out-dir");
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  remove_stale_temporaries(out_dir, true);
+  const Json idx = write_index(m, out_dir, false);
+  std::map<std::string, int> by_status;
+  std::string todo;
+  for (auto& c : idx["cells"]) {
+    const std::string st = c["status"].get<std::string>();
+    ++by_status[st];
+    if (st != "ok" && st != "diverged") todo += (todo.empty() ? "" : " ") + std::to_string(c["index"].get<int>());
+  }
+  std::printf("matrix %s: %zu cells: %d ok, %d diverged, %d failed, %d missing\n", m.name.c_str(), m.cells.size(),
+              by_status["ok"], by_status["diverged"], by_status["failed"], by_status["missing"]);
+  std::printf("index: %s (%s)\n", index_path.c_str(), idx["complete"].get<bool>() ? "complete" : "incomplete");
+  if (todo.empty()) return 0;
+  std::printf("incomplete cells: %s\n", todo.c_str());
+  std::fprintf(stderr, "matrix %s: %d cells without a result; sphbench matrix %s --out-dir %s --resume runs them\n", m.name.c_str(),
+               by_status["failed"] + by_status["missing"], m.file.c_str(), out_dir.c_str());
+  return 1;
+}
+
+}  // namespace
+
 int run_matrix(const Matrix& m, const MatrixOptions& o) {
+  if (o.finalise) return finalise(m, o.out_dir);
   const std::string index_path = (fs::path(o.out_dir) / "matrix.json").string();
   check_writable(index_path, "--out-dir");
   std::vector<const MatrixCell*> todo;
   for (auto& c : m.cells) {
     if (c.index % o.shards != o.shard - 1) continue;
     if (o.resume) {
-      const std::string st = result_status((fs::path(o.out_dir) / (c.id + ".json")).string(), nullptr);
+      const std::string st = result_status(result_file(o.out_dir, c), nullptr);
       if (st == "ok" || st == "diverged") continue;
     }
     todo.push_back(&c);
   }
-  // Temporary files of a run that was killed (SIGKILL) before its rename: never whole results.
+  // Memory, before anything is written or allocated: every cell of this shard must fit.
+  {
+    const MemoryLimit limit = memory_limit();
+    for (auto* c : todo) check_memory(c->spec.scenario, estimate_memory(c->spec.scenario), limit, c->id);
+  }
   std::error_code ec;
-  for (auto& e : fs::directory_iterator(o.out_dir, ec))
-    if (e.path().filename().string().find(".json.tmp.") != std::string::npos) fs::remove(e.path(), ec);
-  std::vector<std::pair<std::string, std::string>> failures;
   fs::create_directories(o.out_dir, ec);
-  write_json_atomic(index_path, matrix_index(m, o.out_dir, false, failures));
+  remove_stale_temporaries(o.out_dir, true);
+  write_index(m, o.out_dir, false);
   std::fprintf(stderr, "matrix %s: %zu cells, %zu to run in shard %d/%d%s\n", m.name.c_str(), m.cells.size(), todo.size(),
                o.shard, o.shards, o.resume ? " (resuming)" : "");
   using Clock = std::chrono::steady_clock;
@@ -370,7 +517,7 @@ int run_matrix(const Matrix& m, const MatrixOptions& o) {
   for (size_t k = 0; k < todo.size(); ++k) {
     const MatrixCell& c = *todo[k];
     RunSpec spec = c.spec;
-    spec.out = (fs::path(o.out_dir) / (c.id + ".json")).string();
+    spec.out = result_file(o.out_dir, c);
     spec.progress = o.progress;
     spec.stop = o.stop;
     char label[512];
@@ -382,26 +529,32 @@ int run_matrix(const Matrix& m, const MatrixOptions& o) {
       std::snprintf(sfx, sizeof sfx, " (matrix ~%.0f s left)", per_cell * double(todo.size() - k));
       spec.progress_suffix = sfx;
     }
+    auto record_failure = [&](const std::string& why) {
+      std::string line = why;
+      for (char& ch : line)
+        if (ch == '\n') ch = ' ';
+      write_file_atomic(failure_file(o.out_dir, c), line + "\n");
+      ++failed;
+    };
     try {
       Json result = run_simulation(spec);
       result["cell"] = {{"id", c.id}, {"index", c.index}, {"repeat", c.repeat}, {"parameters", c.parameters},
                         {"matrix", m.name}};
       write_json_atomic(spec.out, result);
+      fs::remove(failure_file(o.out_dir, c), ec);
       ++ran;
       diverged += result["status"] == "diverged";
     } catch (const Interrupted& i) {
-      write_json_atomic(index_path, matrix_index(m, o.out_dir, true, failures));
+      write_index(m, o.out_dir, true);
       std::fprintf(stderr, "\nmatrix %s: interrupted by signal %d during cell %s (abandoned, not written); %d cells "
                    "finished; rerun with --resume to complete\n", m.name.c_str(), i.signal, c.id.c_str(), ran);
       return 128 + i.signal;
     } catch (const InputError& e) {
-      failures.push_back({c.id, e.what()});
-      ++failed;
+      record_failure(e.what());
     } catch (const std::exception& e) {
-      failures.push_back({c.id, std::string("internal error: ") + e.what()});
-      ++failed;
+      record_failure(std::string("internal error: ") + e.what());
     }
-    write_json_atomic(index_path, matrix_index(m, o.out_dir, false, failures));
+    write_index(m, o.out_dir, false);
   }
   std::printf("matrix %s: %d cells run (%d diverged, %d failed) in %.1f s\n", m.name.c_str(), ran, diverged, failed,
               std::chrono::duration<double>(Clock::now() - t0).count());

@@ -38,8 +38,10 @@ struct Matrix {
 
 // Loads, expands and checks every cell (scenario, overrides, solver parameters). Throws
 // InputError naming the matrix or scenario file and the key. threads_override > 0 replaces the
-// threads axis.
-Matrix load_matrix(const std::string& path, int threads_override);
+// threads axis; default_threads > 0 is the thread count of cells without a threads axis
+// (otherwise all hardware threads; `sphbench matrix` passes SLURM_CPUS_PER_TASK). A cell's id
+// names its threads, so every process that reads one out-dir must resolve them alike.
+Matrix load_matrix(const std::string& path, int threads_override, int default_threads = 0);
 
 // A matrix expands to at most this many cells (bad input beyond: a typo such as repeats 10000 on
 // a product of long axes would otherwise take hours to expand and days to run).
@@ -49,14 +51,18 @@ inline constexpr long long max_matrix_cells = 10000;
 // scenario paths; `load_scenario_file` reads each scenario (load_json_file; the fuzz target
 // serves them from memory).
 Matrix parse_matrix(const Json& doc, const std::string& path, int threads_override,
-                    const std::function<Json(const std::string&)>& load_scenario_file);
+                    const std::function<Json(const std::string&)>& load_scenario_file, int default_threads = 0);
 
-// "I/N" with 1 <= I <= N: cells with index % N == I - 1. Throws InputError.
+// "I/N" with 1 <= I <= N: cells with index % N == I - 1. "slurm": this Slurm array task's
+// share, I = SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN + 1 of N = SLURM_ARRAY_TASK_COUNT (a
+// contiguous array with step 1, e.g. sbatch --array=1-4 or 0-3). Throws InputError, also when
+// "slurm" is used outside an array task.
 std::pair<int, int> parse_shard(const std::string& text);
 
 struct MatrixOptions {
   std::string out_dir;
   bool resume = false;
+  bool finalise = false;  // run nothing: clean up, write the index, report what is missing
   int shard = 1, shards = 1;
   bool progress = true;
   const std::atomic<int>* stop = nullptr;
@@ -64,11 +70,22 @@ struct MatrixOptions {
 
 // Runs the matrix's cells of this shard (skipping those with a valid result when resuming) and
 // keeps matrix.json current. Returns the process exit status: 0 all cells of the shard ran (ok or
-// diverged), 1 some failed, 128 + signal when interrupted.
+// diverged), 1 some failed, 128 + signal when interrupted. Throws InputError before writing
+// anything when a cell's memory estimate exceeds the memory available (benchmarks/memory.hpp).
+// With o.finalise: runs nothing, writes the index and returns 0 when every cell has a whole
+// result, 1 otherwise (printing the indices of the cells still to run).
+//
+// Many processes may run shards into one out-dir at once (a Slurm array on a shared file
+// system). The files are the truth: a cell's result <id>.json (written atomically, temporary
+// <id>.json.tmp.<host>.<pid>, then rename), its failure <id>.failed (one line, the reason;
+// removed once the cell has a result), and the index matrix.json derived from them, rewritten
+// atomically under an exclusive lock on .matrix.lock after every cell, so that the last index
+// written is never older than the last result. A killed process leaves at most a temporary
+// file: a start removes those whose writer is gone (same host, process not alive) or that are
+// over an hour old, never a live writer's.
 int run_matrix(const Matrix& m, const MatrixOptions& o);
 
-// The index as it stands on disk (cells' status from their result files).
-Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted,
-                  const std::vector<std::pair<std::string, std::string>>& failures);
+// The index as it stands on disk (cells' status from their result and failure files).
+Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted);
 
 }  // namespace sph

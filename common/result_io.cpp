@@ -51,7 +51,11 @@ void check_writable(const std::string& path, const std::string& what) {
 
 void write_file_atomic(const std::string& path, const std::string& text) {
   make_parent(path, "output");
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  // <path>.tmp.<host>.<pid>: unique among concurrent writers on several hosts of a shared file
+  // system, and a later run can tell whether its writer still lives (matrix.cpp cleans up).
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  const std::string tmp = path + ".tmp." + host + "." + std::to_string(::getpid());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   if (fd < 0) throw InputError(path, "", std::string("cannot write: ") + std::strerror(errno));
   size_t done = 0;

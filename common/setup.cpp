@@ -1,5 +1,6 @@
 #include "common/setup.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -82,16 +83,32 @@ Eigen::Matrix<long long, D, 1> counts(const Box<D>& box, Real dx) {
   return n;
 }
 
+// The first point of a fluid box's lattice (centred in the box) and the point of index k: the
+// expressions that fill_box and count_particles share, so that both see the same floats.
+template <int D>
+Vec<D> lattice_start(const Box<D>& box, const Eigen::Matrix<long long, D, 1>& n, Real dx) {
+  Vec<D> start;
+  for (int d = 0; d < D; ++d) start[d] = box.min[d] + (box.size()[d] - Real(n[d]) * dx) / 2 + dx / 2;
+  return start;
+}
+
+template <int D>
+Vec<D> lattice_point(const Vec<D>& start, const Eigen::Matrix<long long, D, 1>& k, Real dx) {
+  return start + k.template cast<Real>() * dx;
+}
+
+// A fluid lattice point closer than this to an obstacle (max norm, Box::outside_by) is removed.
+inline Real obstacle_clearance(Real dx) { return Real(0.5) * dx * Real(0.999); }
+
 }  // namespace
 
 template <int D>
 std::vector<Vec<D>> fill_box(const Box<D>& box, Real dx) {
   const auto n = fluid_counts(box, dx);
   std::vector<Vec<D>> out;
-  Vec<D> start;
-  for (int d = 0; d < D; ++d) start[d] = box.min[d] + (box.size()[d] - Real(n[d]) * dx) / 2 + dx / 2;
+  const Vec<D> start = lattice_start<D>(box, n, dx);
   for_lattice<D>(Eigen::Matrix<long long, D, 1>::Zero(), n, [&](const auto& k) {
-    out.push_back(start + k.template cast<Real>() * dx);
+    out.push_back(lattice_point<D>(start, k, dx));
   });
   return out;
 }
@@ -164,7 +181,7 @@ State<D> build_state(const Scenario& sc) {
     const Vec<D> vel = to_vec<D>(f.velocity);
     for (auto& p : fill_box<D>(to_box<D>(f), s.dx)) {
       bool blocked = false;
-      for (auto& o : obstacles) blocked |= o.outside_by(p) < Real(0.5) * s.dx * Real(0.999);
+      for (auto& o : obstacles) blocked |= o.outside_by(p) < obstacle_clearance(s.dx);
       if (blocked) continue;
       x.push_back(p);
       v.push_back(vel);
@@ -200,6 +217,101 @@ State<D> build_state(const Scenario& sc) {
   return s;
 }
 
+template <int D>
+ParticleCounts count_particles(const Scenario& sc) {
+  SPH_CHECK(sc.dimension == D, "scenario dimension does not match the template");
+  using Idx = Eigen::Matrix<long long, D, 1>;
+  const Real dx = Real(sc.resolved_spacing());
+  const Real clearance = obstacle_clearance(dx);
+  std::vector<Box<D>> obstacles;
+  for (auto& o : sc.obstacles) obstacles.push_back(to_box<D>(o));
+  ParticleCounts c;
+  for (auto& f : sc.fluid) {
+    const Box<D> box = to_box<D>(f);
+    const Idx n = fluid_counts(box, dx);
+    const Vec<D> start = lattice_start<D>(box, n, dx);
+    long long all = 1;
+    for (int d = 0; d < D; ++d) all *= n[d];
+    // Obstacle k blocks the points whose index lies in [lo[k][d], hi[k][d]) on every axis d:
+    // along one axis the coordinate only grows with the index, so the points within the
+    // clearance of the obstacle's slab form one interval (Box::outside_by is a max norm).
+    std::vector<Idx> lo, hi;
+    for (auto& o : obstacles) {
+      Idx a = Idx::Zero(), b = Idx::Zero();
+      bool empty = false;
+      for (int d = 0; d < D && !empty; ++d) {
+        long long first = -1, last = -1;
+        for (long long j = 0; j < n[d]; ++j) {
+          Idx k = Idx::Zero();
+          k[d] = j;
+          const Real x = lattice_point<D>(start, k, dx)[d];
+          if (o.min[d] - x < clearance && x - o.max[d] < clearance) {
+            if (first < 0) first = j;
+            last = j;
+          } else if (first >= 0) {
+            break;
+          }
+        }
+        empty = first < 0;
+        a[d] = first, b[d] = last + 1;
+      }
+      if (!empty) lo.push_back(a), hi.push_back(b);
+    }
+    long long blocked = 0;
+    if (!lo.empty()) {
+      // Rows along the longest axis; the other axes walk the obstacles' bounding range only.
+      int row = 0;
+      for (int d = 1; d < D; ++d)
+        if (n[d] > n[row]) row = d;
+      Idx from = Idx::Zero(), to = Idx::Zero();
+      for (int d = 0; d < D; ++d) {
+        from[d] = n[d], to[d] = 0;
+        for (size_t k = 0; k < lo.size(); ++k) from[d] = std::min(from[d], lo[k][d]), to[d] = std::max(to[d], hi[k][d]);
+      }
+      from[row] = 0, to[row] = 1;
+      std::vector<std::pair<long long, long long>> spans;
+      for_lattice<D>(from, to, [&](const Idx& r) {
+        spans.clear();
+        for (size_t k = 0; k < lo.size(); ++k) {
+          bool in = true;
+          for (int d = 0; d < D; ++d) in &= d == row || (r[d] >= lo[k][d] && r[d] < hi[k][d]);
+          if (in) spans.push_back({lo[k][row], hi[k][row]});
+        }
+        std::sort(spans.begin(), spans.end());
+        long long end = 0;
+        for (auto& [s0, s1] : spans) {
+          const long long a = std::max(s0, end);
+          if (s1 > a) blocked += s1 - a;
+          end = std::max(end, s1);
+        }
+      });
+    }
+    c.fluid += all - blocked;
+  }
+  if (c.fluid == 0) {
+    const std::string where = sc.obstacles.empty() ? "/fluid" : "/obstacles";
+    throw InputError(sc.file, where, "expected fluid particles to remain, but the obstacles cover all the fluid");
+  }
+  const auto L = boundary_layers;
+  {
+    const Idx n = counts(to_box<D>(sc.container), dx);
+    long long outer = 1, inner = 1;
+    for (int d = 0; d < D; ++d) outer *= n[d] + 2 * L, inner *= n[d];
+    c.boundary += outer - inner;
+  }
+  for (auto& o : obstacles) {
+    const Idx n = counts(o, dx);
+    long long all = 1, core = 1;
+    for (int d = 0; d < D; ++d) all *= n[d], core *= std::max<long long>(0, n[d] - 2 * L);
+    c.boundary += all - core;
+  }
+  return c;
+}
+
+ParticleCounts count_particles(const Scenario& sc) {
+  return sc.dimension == 2 ? count_particles<2>(sc) : count_particles<3>(sc);
+}
+
 #define SPH_INSTANTIATE(D)                                                   \
   template Box<D> to_box<D>(const BoxSpec&);                                 \
   template Vec<D> to_vec<D>(const std::vector<double>&);                     \
@@ -209,7 +321,8 @@ State<D> build_state(const Scenario& sc) {
   template std::vector<Vec<D>> sample_container<D>(const Box<D>&, Real, int); \
   template std::vector<Vec<D>> sample_obstacle<D>(const Box<D>&, Real, int);  \
   template Real boundary_cell_volume<D>(const Box<D>&, Real);                 \
-  template State<D> build_state<D>(const Scenario&);
+  template State<D> build_state<D>(const Scenario&);                         \
+  template ParticleCounts count_particles<D>(const Scenario&);
 SPH_INSTANTIATE(2)
 SPH_INSTANTIATE(3)
 #undef SPH_INSTANTIATE

@@ -54,6 +54,20 @@ Box<D> to_box(const BoxSpec& b);
 template <int D>
 Vec<D> to_vec(const std::vector<double>& v);
 
+// Fluid and boundary particles that build_state makes for this scenario, counted without
+// building them: per fluid box the lattice's points minus those the obstacles block (each
+// obstacle blocks a product of index intervals, one per axis, evaluated with the same float
+// expressions as build_state; their union is counted row by row along the longest axis), and the
+// boundary shells in closed form. Exact (the tests compare it with build_state on boxes,
+// obstacles, 2D/3D and jitter); time ~ rows x obstacles, no memory per particle. Throws the same
+// InputError as build_state when no fluid particle remains.
+struct ParticleCounts {
+  long long fluid = 0, boundary = 0;
+};
+template <int D>
+ParticleCounts count_particles(const Scenario& sc);
+ParticleCounts count_particles(const Scenario& sc);  // by sc.dimension
+
 // The whole initial state: fluid (jittered, obstacles cut out, ids in creation order), boundary
 // with volumes, constants, and the first neighbour lists. Throws InputError when no fluid
 // particle remains.

@@ -162,7 +162,7 @@ class MatrixTest(unittest.TestCase):
         self.assertEqual(sum(s == "missing" for s in statuses.values()), 6 - len(done))
         # The cell in progress was abandoned: no partial or temporary file of it.
         self.assertEqual([f for f in os.listdir(out) if ".tmp." in f], [])
-        self.assertEqual(sorted(os.listdir(out)), sorted([k + ".json" for k in done] + ["matrix.json"]))
+        self.assertEqual(sorted(os.listdir(out)), sorted([k + ".json" for k in done] + ["matrix.json", ".matrix.lock"]))
         self.assert_only_whole_files(out)
         p = run(["matrix", path, "--out-dir", out, "--resume", "--quiet"])
         self.assertEqual(p.returncode, 0, p.stderr)
@@ -196,6 +196,127 @@ class MatrixTest(unittest.TestCase):
                 self.assertIn("no result written", err)
                 folder = os.path.dirname(out)
                 self.assertEqual(os.listdir(folder) if os.path.isdir(folder) else [], [])
+
+    def test_shard_slurm_reads_the_array_task(self):
+        """--shard slurm: task ID - MIN + 1 of COUNT, the same cells as --shard I/N; an error outside
+        an array task or for an array with gaps."""
+        clean = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}
+        for lo in (0, 1, 7):
+            seen = []
+            for i in range(3):
+                env = dict(clean, SLURM_ARRAY_TASK_ID=str(lo + i), SLURM_ARRAY_TASK_MIN=str(lo),
+                           SLURM_ARRAY_TASK_MAX=str(lo + 2), SLURM_ARRAY_TASK_COUNT="3", SLURM_ARRAY_TASK_STEP="1")
+                out = os.path.join(self.tmp, f"slurm{lo}")
+                p = run(["matrix", SMOKE, "--out-dir", out, "--shard", "slurm", "--quiet"], env=env)
+                self.assertEqual(p.returncode, 0, p.stderr)
+                self.assertIn(f"to run in shard {i + 1}/3", p.stderr)
+                seen.append(p.stderr)
+            with open(os.path.join(out, "matrix.json")) as f:
+                self.assertTrue(json.load(f)["complete"])  # three tasks into one folder
+        bad = [({}, "SLURM_ARRAY_TASK_ID is not set"),
+               ({"SLURM_ARRAY_TASK_ID": "2"}, "SLURM_ARRAY_TASK_MIN is not set"),
+               ({"SLURM_ARRAY_TASK_ID": "x", "SLURM_ARRAY_TASK_MIN": "1", "SLURM_ARRAY_TASK_COUNT": "2"}, "non-negative integer"),
+               ({"SLURM_ARRAY_TASK_ID": "3", "SLURM_ARRAY_TASK_MIN": "1", "SLURM_ARRAY_TASK_MAX": "3",
+                 "SLURM_ARRAY_TASK_COUNT": "2"}, "contiguous array"),
+               ({"SLURM_ARRAY_TASK_ID": "3", "SLURM_ARRAY_TASK_MIN": "1", "SLURM_ARRAY_TASK_MAX": "5",
+                 "SLURM_ARRAY_TASK_COUNT": "3", "SLURM_ARRAY_TASK_STEP": "2"}, "step 1")]
+        for extra, what in bad:
+            with self.subTest(what):
+                out = os.path.join(self.tmp, "never")
+                p = run(["matrix", SMOKE, "--out-dir", out, "--shard", "slurm", "--quiet"], env=dict(clean, **extra))
+                self.assertEqual(p.returncode, 2, p.stderr)
+                self.assertEqual(p.stderr.count("\n"), 1, p.stderr)
+                self.assertIn("--shard: slurm:", p.stderr)
+                self.assertIn(what, p.stderr)
+                self.assertFalse(os.path.exists(out))
+
+    def test_concurrent_shards_one_folder_index_complete(self):
+        """Shards run at once into one folder: no result lost, the index written last is complete,
+        and a start removes a dead writer's temporary file but never a live one's."""
+        out = os.path.join(self.tmp, "conc")
+        os.makedirs(out)
+        host = os.uname().nodename
+        # A temporary file of a live process (this test) and of a dead one (a pid not in use).
+        dead = 1
+        while os.path.exists(f"/proc/{dead}") or dead == os.getpid():
+            dead += 1 if dead < 4000000 else -dead + 2
+        live_tmp = os.path.join(out, f"x.json.tmp.{host}.{os.getpid()}")
+        dead_tmp = os.path.join(out, f"y.json.tmp.{host}.{dead}")
+        other_tmp = os.path.join(out, f"z.json.tmp.otherhost.{os.getpid()}")
+        for t in (live_tmp, dead_tmp, other_tmp):
+            with open(t, "w") as f:
+                f.write("{")
+        procs = [subprocess.Popen([SPHBENCH, "matrix", SMOKE, "--out-dir", out, "--shard", f"{i}/4", "--quiet",
+                                   "--threads", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for i in (1, 2, 3, 4)]
+        for p in procs:
+            _, err = p.communicate(timeout=300)
+            self.assertEqual(p.returncode, 0, err)
+        self.assertTrue(os.path.exists(live_tmp), "removed a live writer's temporary file")
+        self.assertTrue(os.path.exists(other_tmp), "removed another host's fresh temporary file")
+        self.assertFalse(os.path.exists(dead_tmp), "kept a dead writer's temporary file")
+        with open(os.path.join(out, "matrix.json")) as f:
+            idx = json.load(f)
+        self.assertEqual(len(results(out)), 8)
+        self.assertTrue(idx["complete"], [c["status"] for c in idx["cells"]])
+        # An hour-old temporary file of another host is stale; --finalise removes it.
+        os.utime(other_tmp, (time.time() - 7200, time.time() - 7200))
+        p = run(["matrix", SMOKE, "--out-dir", out, "--finalise", "--threads", "1"])
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("8 ok, 0 diverged, 0 failed, 0 missing", p.stdout)
+        self.assertFalse(os.path.exists(other_tmp))
+        self.assertTrue(os.path.exists(live_tmp))
+
+    def test_finalise_lists_what_is_missing_and_failed(self):
+        out = os.path.join(self.tmp, "fin")
+        p = run(["matrix", SMOKE, "--out-dir", out, "--quiet", "--threads", "1"])
+        self.assertEqual(p.returncode, 0, p.stderr)
+        with open(os.path.join(out, "matrix.json")) as f:
+            cells = json.load(f)["cells"]
+        os.remove(os.path.join(out, cells[2]["file"]))
+        with open(os.path.join(out, cells[5]["id"] + ".failed"), "w") as f:
+            f.write("a reason\n")
+        os.remove(os.path.join(out, cells[5]["file"]))
+        p = run(["matrix", SMOKE, "--out-dir", out, "--finalise", "--threads", "1"])
+        self.assertEqual(p.returncode, 1, p.stderr)
+        self.assertIn("6 ok, 0 diverged, 1 failed, 1 missing", p.stdout)
+        self.assertIn("incomplete cells: 2 5\n", p.stdout)
+        with open(os.path.join(out, "matrix.json")) as f:
+            idx = json.load(f)
+        self.assertFalse(idx["complete"])
+        self.assertEqual(idx["cells"][2]["status"], "missing")
+        self.assertEqual((idx["cells"][5]["status"], idx["cells"][5]["reason"]), ("failed", "a reason"))
+        # --resume runs both, removes the failure record; --finalise then finds all.
+        p = run(["matrix", SMOKE, "--out-dir", out, "--resume", "--quiet", "--threads", "1"])
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("2 to run", p.stderr)
+        self.assertFalse(os.path.exists(os.path.join(out, cells[5]["id"] + ".failed")))
+        p = run(["matrix", SMOKE, "--out-dir", out, "--finalise", "--threads", "1"])
+        self.assertEqual(p.returncode, 0, p.stderr)
+        for args in (["--finalise", "--resume"], ["--finalise", "--shard", "1/2"]):
+            p = run(["matrix", SMOKE, "--out-dir", out] + args)
+            self.assertEqual(p.returncode, 2, p.stderr)
+            self.assertIn("--finalise", p.stderr)
+
+    def test_cells_that_do_not_fit_in_memory_are_refused_before_anything_is_written(self):
+        out = os.path.join(self.tmp, "mem")
+        env = dict(os.environ, SPHBENCH_MEMORY_LIMIT="4M")
+        p = run(["matrix", SMOKE, "--out-dir", out, "--quiet"], env=env)
+        self.assertEqual(p.returncode, 2, p.stderr)
+        self.assertEqual(p.stderr.count("\n"), 1, p.stderr)
+        self.assertIn("hydrostatic_2d.json: /spacing: expected a run that fits in memory: the cell hydrostatic_2d-", p.stderr)
+        self.assertIn("but the limit is 4.0 MiB (SPHBENCH_MEMORY_LIMIT)", p.stderr)
+        self.assertFalse(os.path.exists(out))
+        # check lists each cell's estimate and the largest (what slurm_submit.sh asks for).
+        p = run(["check", SMOKE], env=env)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertRegex(p.stdout, r"\nmemory: largest cell \S+ needs an estimated [0-9.]+ MiB \(\d+ bytes\); "
+                                   r"the limit here is 4.0 MiB \(SPHBENCH_MEMORY_LIMIT\): too large to run here\n")
+        self.assertIn('report: {"tables":["table1","table2"]', p.stdout)
+        for bad in ("0", "-1G", "12Q", "G"):
+            p = run(["matrix", SMOKE, "--out-dir", out], env=dict(os.environ, SPHBENCH_MEMORY_LIMIT=bad))
+            self.assertEqual(p.returncode, 2, p.stderr)
+            self.assertIn("SPHBENCH_MEMORY_LIMIT: expected a size in bytes", p.stderr)
 
     def test_bad_matrix_input(self):
         good = {"schema": "sphbench.matrix/1", "name": "m",
