@@ -10,19 +10,6 @@
 
 namespace sph {
 
-namespace {
-// K sums and one maximum of non-negative values: the block accumulator of the one-pass metrics
-// (deterministic_reduce folds the blocks in order with fold).
-template <int K>
-struct SumsAndMax {
-  std::array<double, K> sum{};
-  double max = 0;
-  void fold(const SumsAndMax& a) {
-    for (int k = 0; k < K; ++k) sum[size_t(k)] += a.sum[size_t(k)];
-    max = std::max(max, a.max);
-  }
-};
-}  // namespace
 
 template <int D>
 DensityErrors density_errors(const State<D>& s) {

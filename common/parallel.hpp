@@ -2,6 +2,7 @@
 // Parallel loops with results independent of the thread count: every particle writes only its
 // own slot, and reductions sum fixed-size blocks in a fixed order.
 #include <algorithm>
+#include <array>
 #include <vector>
 
 #include "common/types.hpp"
@@ -55,6 +56,18 @@ inline Acc deterministic_reduce(Index n, const Acc& zero, F&& acc) {
   for (const Acc& a : partial) total.fold(a);
   return total;
 }
+
+// K sums and one maximum of non-negative values: a block accumulator for deterministic_reduce
+// (the one-pass metrics, the iterative solvers' stop rules).
+template <int K>
+struct SumsAndMax {
+  std::array<double, K> sum{};
+  double max = 0;
+  void fold(const SumsAndMax& a) {
+    for (int k = 0; k < K; ++k) sum[size_t(k)] += a.sum[size_t(k)];
+    max = std::max(max, a.max);
+  }
+};
 
 // Maximum of value(i) over [0, n) (order-independent), or lowest if n == 0.
 template <class F>

@@ -162,6 +162,48 @@ inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, cons
   });
 }
 
+// The density rate of a velocity field u at fluid particle i over the step's lists and
+// gradients (the start-of-step positions, static walls v_b = 0):
+//   Drho_i/Dt = sum_j m (u_i - u_j) . gradW_ij + u_i . sum_b psi_b gradW_ib
+// One row walk, no kernel evaluation; for use inside a caller's parallel loop over i (a pass
+// and its reduction in one loop). The implicit solvers' source term (u the advected velocity)
+// and their matrix-free product (u the pressure acceleration) are this rate.
+template <int D>
+inline Real density_rate_at(const State<D>& s, const StepGradients<D>& grad, const Vec<D>* u, Index i) {
+  const Vec<D>* x = s.fluid.x.data();
+  const Real* g = grad.ff.data();
+  Real fluid = 0;
+  for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { fluid += (u[i] - u[j]).dot(xij) * g[k]; });
+  return s.mass * fluid + u[i].dot(grad.boundary[size_t(i)]);
+}
+
+// The diagonal of the implicit solvers' pressure system, from the step's gradients. With
+// pr_i = p_i / rho_i^2 acting through pressure_force (the walls mirroring 2 pr_i), particle i's
+// own pr_i changes its density rate by d(Drho_i/Dt) = -dt pr_i D_i, with
+//   D_i = (S_i + 2 B_i) . (S_i + B_i) + m^2 sum_j |gradW_ij|^2,
+//   S_i = m sum_j gradW_ij,  B_i = sum_b psi_b gradW_ib.
+// IISPH's a_ii is -dt^2 D_i / rho_i^2 [ICS+14 eq. 13, with Akinci's boundary]; DFSPH's factor is
+// alpha_i = rho_i / D_i [BK17 eq. 13, whose boundary term is B_i once: here the walls carry the
+// mirrored pressure of every other solver, so B_i enters twice in the force]. One pass.
+template <int D>
+inline void pressure_diagonal(const State<D>& s, const StepGradients<D>& grad, Real* diag) {
+  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
+  const Vec<D>* x = s.fluid.x.data();
+  const Real* g = grad.ff.data();
+  const Real m = s.mass;
+  parallel_for(s.fluid.size(), [&](Index i) {
+    Vec<D> S = Vec<D>::Zero();
+    Real sq = 0;
+    for_pairs(s.ff, i, x[i], x, [&](Index k, Index, const Vec<D>& xij) {
+      S += g[k] * xij;
+      sq += g[k] * g[k] * xij.squaredNorm();
+    });
+    S *= m;
+    const Vec<D>& B = grad.boundary[size_t(i)];
+    diag[i] = (S + Real(2) * B).dot(S + B) + m * m * sq;
+  });
+}
+
 // Symplectic Euler with a = a_other + a_pressure: v += dt a; x += dt v.
 template <int D>
 inline void integrate(State<D>& s, const Vec<D>* a_other, const Vec<D>* a_pressure, Real dt) {

@@ -1,4 +1,6 @@
 // The one list of built-in solvers. A new solver is one file pair and one line here.
+#include "solvers/dfsph.hpp"
+#include "solvers/iisph.hpp"
 #include "solvers/registry.hpp"
 #include "solvers/pcisph.hpp"
 #include "solvers/pcisph_splash.hpp"
@@ -10,6 +12,8 @@ void register_builtin_solvers(Registry& r) {
   r.add(wcsph_info());
   r.add(pcisph_info());
   r.add(pcisph_splash_info());
+  r.add(iisph_info());
+  r.add(dfsph_info());
 }
 
 }  // namespace sph

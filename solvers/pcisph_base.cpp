@@ -18,31 +18,21 @@ Real pcisph_gradient_sum(const Kernel<D>& K, Real dx) {
   return Real(double(S.dot(S)) + sq);
 }
 
-std::vector<ParamSpec> pcisph_common_params() {
-  return {
-      {"min_iterations", ParamSpec::Kind::integer, "least pressure iterations per step", Json(3), 1, 1000, false, {}},
-      {"max_iterations", ParamSpec::Kind::integer, "most pressure iterations per step (steps that stop here are counted)", Json(100), 1, 100000, false, {}},
-      {"max_density_error", ParamSpec::Kind::number, "stop when mean max(rho_err, 0)/rho0 is at most this", Json(0.01), 0, 1, true, {}},
-  };
-}
+namespace {
+const IterationDefaults pcisph_iteration{"", "max_density_error",
+                                         "stop when the stop rule's max(rho_err, 0)/rho0 is at most this", 3, 100, 0.01};
+}  // namespace
+
+std::vector<ParamSpec> pcisph_common_params() { return iteration_params(pcisph_iteration); }
 
 template <int D>
 PredictorCorrector<D>::PredictorCorrector(const Json& params, const State<D>& s)
-    : m_min_iterations(params.at("min_iterations").get<int>()),
-      m_max_iterations(params.at("max_iterations").get<int>()),
-      m_max_error(params.at("max_density_error").get<double>()),
-      m_gradient_sum(pcisph_gradient_sum<D>(s.kernel, s.dx)) {
-  if (m_min_iterations > m_max_iterations)
-    throw InputError("", "", "expected min_iterations <= max_iterations, got " + std::to_string(m_min_iterations) + " > " +
-                                 std::to_string(m_max_iterations));
-}
+    : m_control(read_iteration_control(params, pcisph_iteration)), m_gradient_sum(pcisph_gradient_sum<D>(s.kernel, s.dx)) {}
 
 template <int D>
 Json PredictorCorrector<D>::parameters() const {
   Json p;
-  p["min_iterations"] = m_min_iterations;
-  p["max_iterations"] = m_max_iterations;
-  p["max_density_error"] = m_max_error;
+  write_iteration_control(p, m_control, pcisph_iteration);
   const Json leaf = leaf_parameters();
   for (auto it = leaf.begin(); it != leaf.end(); ++it) p[it.key()] = it.value();
   return p;
@@ -85,36 +75,37 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
     a_p[i].setZero();
     predict(i);
   });
-  int it = 0;
-  double err_avg = 0;
-  while (true) {
+  const auto step = [&] {
     if (divergence)
       compute_density_and_divergence(s, x_pred, v_pred, m_rho_pred.data(), m_div_pred.data());
     else
       compute_density(s, x_pred, m_rho_pred.data());
     density_error(s, dt, m_err.data(), report);
-    // One pass: the pressure update, p/rho*^2 for the force pass, and the stop rule's mean.
-    err_avg = deterministic_sum(n, [&](Index i) {
-                p[i] = std::max(Real(0), keep * p[i] + delta * err[i]);
-                pr[i] = p[i] / (rho_pred[i] * rho_pred[i]);
-                return std::max(err[i], Real(0)) * inv_rho0;
-              }) /
-              std::max<Index>(n, 1);
-    ++it;
-    const bool last = it >= m_max_iterations || (it >= m_min_iterations && err_avg <= m_max_error);
-    // a_p from the new pressures at the start-of-step x; unless this was the last iteration,
-    // the next iteration's v* and x* in the same loop.
-    if (last) {
+    // One pass: the pressure update, p/rho*^2 for the force pass, and the stop rule's mean and
+    // largest compression.
+    const SumsAndMax<1> e = deterministic_reduce(n, SumsAndMax<1>{}, [&](SumsAndMax<1>& a, Index i) {
+      p[i] = std::max(Real(0), keep * p[i] + delta * err[i]);
+      pr[i] = p[i] / (rho_pred[i] * rho_pred[i]);
+      const double c = double(std::max(err[i], Real(0)) * inv_rho0);
+      a.sum[0] += c;
+      a.max = std::max(a.max, c);
+    });
+    return IterationError{e.sum[0] / double(std::max<Index>(n, 1)), e.max};
+  };
+  // a_p from the new pressures at the start-of-step x; unless this was the last iteration,
+  // the next iteration's v* and x* in the same loop.
+  const auto finish = [&](bool last) {
+    if (last)
       pressure_force(s, this->m_grad, pr, a_p, [](Index) {});
-      break;
-    }
-    pressure_force(s, this->m_grad, pr, a_p, predict);
-  }
+    else
+      pressure_force(s, this->m_grad, pr, a_p, predict);
+  };
+  const IterationOutcome o = iterate(m_control, step, finish);
   // The density of this step's end is predicted by the last iteration; the shared rho keeps
   // the start-of-step value (it is what the metrics measure).
-  report.iterations = it;
-  report.solver_error = err_avg;
-  report.max_iterations_hit = it >= m_max_iterations && err_avg > m_max_error;
+  report.iterations = o.iterations;
+  report.solver_error = o.error;
+  report.max_iterations_hit = o.max_iterations_hit;
 }
 
 template class PredictorCorrector<2>;

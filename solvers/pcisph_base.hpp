@@ -8,15 +8,17 @@
 //   v* = v + dt (a_other + a_p);  x* = x + dt v*;  rho* = rho(x*) (fluid + boundary)
 //   rho_err = error_term(...);  p = max(0, update(p, delta rho_err))
 //   a_p = -sum_j m (p_i/rho*_i^2 + p_j/rho*_j^2) gradW_ij - boundary term, at the start-of-step x
-// until at least min_iterations are done and mean_i max(rho_err_i, 0) / rho0 <= max_density_error,
-// or max_iterations are reached. An iteration is four passes, two of them over the lists: the
+// until at least min_iterations are done and the stop rule's compression max(rho_err_i, 0) / rho0
+// (mean over the fluid, or the largest: stop_rule) is at most max_density_error, or
+// max_iterations are reached (the skeleton of solvers/iteration.hpp). An iteration is four passes, two of them over the lists: the
 // density (with the leaf's divergence when it needs it); the leaf's error; the pressure update
-// fused with p/rho*^2 and the stop rule's mean; the pressure force (from the step's gradients,
+// fused with p/rho*^2 and the stop rule's mean and largest; the pressure force (from the step's gradients,
 // StepGradients: no kernel evaluation) fused with the next iteration's prediction.
 // delta = -1 / (beta (-S.S - sum gradW.gradW)), beta = 2 (dt m / rho0)^2, on the prototype
 // particle's full lattice, recomputed whenever dt changes [SP09 eq. 8].
 // References: [SP09] Solenthaler & Pajarola 2009, "Predictive-corrective incompressible SPH";
 //             [NLL24] Niu, Lin, Li 2024 (the improved error term).
+#include "solvers/iteration.hpp"
 #include "solvers/registry.hpp"
 
 namespace sph {
@@ -31,7 +33,7 @@ inline double pcisph_delta(double gradient_sum, double dt, double mass, double r
   return 1.0 / (beta * gradient_sum);
 }
 
-// Parameters common to the family (min_iterations, max_iterations, max_density_error).
+// Parameters common to the family (min_iterations, max_iterations, max_density_error, stop_rule).
 std::vector<ParamSpec> pcisph_common_params();
 
 template <int D>
@@ -59,8 +61,7 @@ class PredictorCorrector : public Solver<D> {
 
  private:
   void solve_pressure(State<D>& s, Real dt, PressureReport& report) final;
-  int m_min_iterations, m_max_iterations;
-  double m_max_error;
+  IterationControl m_control;
   double m_gradient_sum;
   double m_delta = 0, m_delta_dt = -1;
 };

@@ -24,7 +24,20 @@ struct TimeStepRule {
   Real dt_fixed = 0;
   Real cfl = 0.25;
   Real dt_max = 0.005;
+  // The next time the run must be at exactly (a snapshot, the end) [s]; +inf: none. Applied
+  // after every other bound, fixed dt included: a step that would reach or cross it ends
+  // exactly there (shortened), and so does one that would stop short of it by at most
+  // stop_merge_fraction of the step (stretched by at most that fraction), so that no sliver
+  // of a step is left over. Must lie after the state's time.
+  double t_stop = std::numeric_limits<double>::infinity();
 };
+
+inline constexpr double stop_merge_fraction = 1e-6;
+
+// Whether a step of length dt from time t ends at the stop t_stop (see TimeStepRule::t_stop).
+inline bool step_reaches_stop(double t, double dt, double t_stop) {
+  return t_stop - t <= dt * (1 + stop_merge_fraction);
+}
 
 // What solve_pressure reports for one step.
 struct PressureReport {
@@ -32,6 +45,11 @@ struct PressureReport {
   double solver_error = 0;     // the solver's own residual at its stop
   bool max_iterations_hit = false;
   double divergence_fraction = -1;  // pcisph_splash: fraction whose error came from e_div (<0: n/a)
+  // dfsph's divergence solve (before its density solve): iterations (<0: no such solve), its
+  // residual at the stop, and whether it stopped at its max_iterations above the tolerance.
+  int divergence_iterations = -1;
+  double divergence_error = 0;
+  bool divergence_max_iterations_hit = false;
 };
 
 struct PhaseSeconds {

@@ -1,0 +1,29 @@
+#pragma once
+// Divergence-free SPH: two implicit solves per step on the step's lists and gradients, each a
+// Jacobi iteration on the density rate with the factor alpha_i = rho_i / D_i
+// (pressure_diagonal), in the pressure-force form of every other solver (pr = kappa / rho).
+//  1. Divergence solve (optional, `divergence_solve`), on the start-of-step velocity v:
+//       pr_i += max(Drho_i/Dt(v*), 0) / (dt D_i);  v* += dt a_p(pr increments)      [BK17 Alg. 2]
+//     until the stop rule's max(Drho/Dt, 0) dt / rho0 is at most max_divergence_error; a
+//     particle with less than about 0.6 of a full neighbourhood gets no correction.
+//     (Bender & Koschier run it at the end of the previous step, on the same positions and
+//     velocity that this step starts from; the viscosity here sees v before it.)
+//  2. Constant-density solve, on v* + dt a_other:
+//       rho*_i = rho_i + dt Drho_i/Dt(v*);  pr_i += max(rho*_i - rho0, 0) / (dt^2 D_i);
+//       v* += dt a_p(pr increments)                                                 [BK17 Alg. 3]
+//     until the stop rule's max(rho* - rho0, 0) / rho0 is at most max_density_error.
+// The integrated pressure acceleration is the sum of every increment's, so v(t + dt) = v*.
+// Each solve is warm-started from half the sums of the previous step (per particle id): the
+// papers start from the previous sums; halved, as IISPH's pressure, so that an overshoot that
+// the clamped increments cannot take back stays small. An iteration measures the error of the
+// current v*, then (unless the stop rule holds) applies its increments.
+// References: [BK15] Bender & Koschier 2015, "Divergence-Free Smoothed Particle Hydrodynamics",
+//             SCA; [BK17] Bender & Koschier 2017, "Divergence-Free SPH for Incompressible and
+//             Viscous Fluids", IEEE TVCG 23(3).
+#include "solvers/registry.hpp"
+
+namespace sph {
+
+SolverInfo dfsph_info();
+
+}  // namespace sph
