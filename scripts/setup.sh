@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package sphbench needs to build, test and report. Idempotent: quick when
-# all is present.
+# all is present. Slurm (slurmctld slurmd slurm-client munge) is for tests/test_slurm.py, which
+# starts a throw-away single-node cluster; nothing is started or configured here.
 #   scripts/setup.sh --fuzz   also clang++ with libFuzzer and OpenMP, for scripts/fuzz.sh only
 #                             (Debian 12: clang 14); the tests and CI do not need them.
 set -euo pipefail
@@ -9,6 +10,7 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev googletest libbenchmark-dev
   python3-matplotlib python3-jsonschema python3-numpy
+  slurmctld slurmd slurm-client munge
 )
 case "${1:-}" in
   "") ;;
