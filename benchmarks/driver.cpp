@@ -246,12 +246,17 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   return r;
 }
 
-std::string snapshot_path(const std::string& out, double t) {
+// The result file's path without its .json.
+std::string result_stem(const std::string& out) {
   std::string base = out;
   if (base.size() > 5 && base.substr(base.size() - 5) == ".json") base.resize(base.size() - 5);
+  return base;
+}
+
+std::string snapshot_path(const std::string& out, double t) {
   char buf[64];
-  std::snprintf(buf, sizeof buf, "t%09.5f.vtk", t);
-  return base + ".snapshots/" + buf;
+  std::snprintf(buf, sizeof buf, "t%09.5f.vtp", t);
+  return result_stem(out) + ".snapshots/" + buf;
 }
 
 class Progress {
@@ -263,7 +268,8 @@ class Progress {
     const double interval = m_tty ? 0.25 : 10.0;
     if (!force && elapsed - m_last < interval) return;
     m_last = elapsed;
-    const double left = t > 0 ? elapsed * (t_end - t) / t : 0;
+    // The final line (force) ends the run: nothing is left, even when it stopped early.
+    const double left = force || t <= 0 || t >= t_end ? 0.0 : elapsed * (t_end - t) / t;
     std::fprintf(stderr, "%s%s t = %.3f / %.3f s, step %lld, %.1f fps, %.0f s left%s%s", m_tty ? "\r\033[K" : "",
                  m_label.c_str(), t, t_end, steps, solver_wall > 0 ? steps / solver_wall : 0.0, left, m_suffix.c_str(),
                  m_tty ? "" : "\n");
@@ -296,7 +302,7 @@ Json run_dim(const RunSpec& spec) {
   std::optional<FrontGauge> front;
   if (sc.front) front = FrontGauge{sc.front->axis, sc.front->wall};
   Recorder<D> rec(probes, front);
-  const TimeStepRule rule = time_rule(sc);
+  const TimeStepRule base_rule = time_rule(sc);
   Progress progress(spec);
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
@@ -307,22 +313,33 @@ Json run_dim(const RunSpec& spec) {
   std::sort(snaps.begin(), snaps.end());
   Json snapshot_files = Json::array();
   double solver_wall = 0;
-  auto write_snapshots = [&](bool final) {
-    while (next_snapshot < snaps.size() && (s.t >= snaps[next_snapshot] - 1e-12 || final)) {
-      if (final && s.t < snaps[next_snapshot] - 1e-12) break;
+  std::vector<CollectionEntry> collection;  // the .pvd's entries, rewritten after each snapshot
+  // Steps end exactly on the snapshot times and on time.end (TimeStepRule::t_stop); a stop that
+  // lies less than stop_merge_fraction of the last step ahead (two stops closer than that) counts
+  // as reached, instead of a degenerate step to it.
+  double last_dt = 0;
+  auto reached = [&](double t_stop) { return s.t >= t_stop - stop_merge_fraction * last_dt; };
+  auto write_snapshots = [&] {
+    while (next_snapshot < snaps.size() && reached(snaps[next_snapshot])) {
       if (!spec.out.empty()) {
         const std::string path = snapshot_path(spec.out, snaps[next_snapshot]);
-        write_file_atomic(path, vtk_snapshot(s));
-        snapshot_files.push_back({{"time", snaps[next_snapshot]}, {"sim_time", s.t}, {"file", std::filesystem::path(path).lexically_relative(std::filesystem::path(spec.out).parent_path()).string()}});
+        write_file_atomic(path, vtp_snapshot(s));
+        const std::string file =
+            std::filesystem::path(path).lexically_relative(std::filesystem::path(spec.out).parent_path()).string();
+        snapshot_files.push_back({{"time", snaps[next_snapshot]}, {"sim_time", s.t}, {"file", file}});
+        collection.push_back({s.t, file});
+        write_file_atomic(result_stem(spec.out) + ".pvd", pvd_collection(collection));
       }
       ++next_snapshot;
     }
   };
-  write_snapshots(false);
-  while (s.t < sc.t_end - 1e-12) {
+  write_snapshots();
+  while (!reached(sc.t_end)) {
     if (spec.stop && spec.stop->load()) throw Interrupted{spec.stop->load()};
     const double t_start = s.t;
     const bool measured = s.step % sc.every == 0;
+    TimeStepRule rule = base_rule;
+    rule.t_stop = next_snapshot < snaps.size() ? std::min(snaps[next_snapshot], sc.t_end) : sc.t_end;
     const StepResult r = solver->step(s, rule, measured ? &rec : nullptr);
     if (r.diverged) {
       status = "diverged";
@@ -331,8 +348,9 @@ Json run_dim(const RunSpec& spec) {
       break;
     }
     rec.add(r, t_start);
+    last_dt = r.dt;
     solver_wall += r.seconds.solver();
-    write_snapshots(false);
+    write_snapshots();
     progress.update(s.t, sc.t_end, s.step, solver_wall, std::chrono::duration<double>(Clock::now() - t0).count());
   }
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();

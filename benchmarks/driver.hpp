@@ -34,8 +34,12 @@ struct Interrupted {
 // Chooses the solver, resolves its parameters and checks every solver block. Throws InputError.
 RunSpec prepare_run(Scenario sc, const std::string& requested_solver, int threads);
 
-// Runs and returns the result. Snapshots (measure.snapshots) are written beside `out` as
-// <out without .json>.snapshots/t<time>.vtk. Divergence is a result, not an exception.
+// Runs and returns the result. The run ends exactly at time.end, and steps end exactly on the
+// snapshot times (the step that would cross one is shortened, see TimeStepRule::t_stop).
+// Snapshots (measure.snapshots) are written beside `out` as <out without .json>.snapshots/
+// t<time>.vtp (VTK XML PolyData, common/vtk.hpp), listed with their times in the ParaView
+// collection <out without .json>.pvd, rewritten after each snapshot. Divergence is a result, not
+// an exception.
 Json run_simulation(const RunSpec& spec);
 
 // What the scenario resolves to (spacing, counts, mass, dt, solver parameters), without running.

@@ -28,15 +28,21 @@ double since(Clock::time_point& t0) {
 
 template <int D>
 Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
-  if (rule.fixed) return rule.dt_fixed;
-  const Real vmax = max_speed(s);
-  const Real small = Real(1e-6);
-  Real dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
-  return std::min(dt, dt_bound(s, vmax, rule));
+  Real dt = rule.dt_fixed;
+  if (!rule.fixed) {
+    const Real vmax = max_speed(s);
+    const Real small = Real(1e-6);
+    dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
+    dt = std::min(dt, dt_bound(s, vmax, rule));
+  }
+  // The step to the next stop, in double: the state lands on it exactly (step()).
+  return step_reaches_stop(s.t, dt, rule.t_stop) ? Real(rule.t_stop - s.t) : dt;
 }
 
 template <int D>
 StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D>* observer) {
+  SPH_CHECK(rule.t_stop > s.t, "the step's stop time " + std::to_string(rule.t_stop) + " is not after t = " +
+                                   std::to_string(s.t));
   StepResult r;
   auto t0 = Clock::now();
   r.reason = position_divergence(s);
@@ -71,7 +77,7 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   r.seconds.pressure_solve = since(t0);
 
   integrate(s, m_a_other.data(), m_a_pressure.data(), r.dt);
-  s.t += r.dt;
+  s.t = step_reaches_stop(s.t, r.dt, rule.t_stop) ? rule.t_stop : s.t + r.dt;
   s.step += 1;
   r.seconds.integrate = since(t0);
   return r;

@@ -17,10 +17,12 @@ import json
 import os
 import re
 import shutil
+import struct
 import subprocess
 import sys
 import tempfile
 import unittest
+import xml.etree.ElementTree as ET
 
 import jsonschema
 
@@ -493,6 +495,34 @@ def first_difference(a, b, path=""):
     return None
 
 
+def split_vtp(path):
+    """A .vtp snapshot (VTK XML PolyData, raw appended data) as (root, blocks, data, start): the
+    XML parsed by ElementTree with the raw bytes taken out, the appended blocks as (offset, byte
+    count) walked from the '_' marker to the closing tag, the file's bytes, and the position of
+    the byte after '_' (where offsets count from)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    marker = b'<AppendedData encoding="raw">\n_'
+    start = data.index(marker) + len(marker)
+    end = data.rindex(b"\n  </AppendedData>")
+    blocks, pos = [], start
+    while pos < end:
+        (count,) = struct.unpack_from("<Q", data, pos)
+        blocks.append((pos - start, count))
+        pos += 8 + count
+    if pos != end:
+        raise ValueError(f"{path}: appended blocks overrun the closing tag ({pos} != {end})")
+    return ET.fromstring(data[:start - 1] + data[end:]), blocks, data, start
+
+
+def read_pvd(path):
+    """The (timestep, file) of each DataSet of a ParaView collection, parsed by ElementTree."""
+    root = ET.parse(path).getroot()
+    if root.tag != "VTKFile" or root.get("type") != "Collection":
+        raise ValueError(f"{path}: not a VTK collection")
+    return [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
+
+
 class SphbenchTestCase(unittest.TestCase):
     def setUp(self):
         if not SPHBENCH or not os.access(SPHBENCH, os.X_OK):
@@ -659,15 +689,14 @@ class TestRuns(SphbenchTestCase):
         self.assertEqual(result["run"]["scenario"]["name"], "hydrostatic_2d")
         self.assertEqual(result["run"]["solver"], "wcsph")
         self.assertGreater(result["summary"]["steps"], 0)
-        self.assertAlmostEqual(result["summary"]["sim_time"], 0.02, delta=0.01)
+        # The run ends exactly at time.end, the snapshot exactly at its time.
+        self.assertEqual(result["summary"]["sim_time"], 0.02)
         self.assertEqual(len(result["samples"]), 9)
         self.assertEqual(len(result["snapshots"]), 1)
-        vtk = os.path.join(os.path.dirname(out), result["snapshots"][0]["file"])
-        self.assertTrue(os.path.isfile(vtk), f"snapshot {vtk} not written")
-        with open(vtk, encoding="ascii") as f:
-            head = f.read(200)
-        self.assertTrue(head.startswith("# vtk DataFile"), head[:40])
-        self.assertIn(f"POINTS {result['run']['fluid_particles']} ", head)
+        self.assertEqual(result["snapshots"][0]["sim_time"], 0.01)
+        self.check_vtp(result, out, result["snapshots"][0])
+        self.assertEqual(read_pvd(os.path.join(self.tmp, "nested", "folder", "hydro.pvd")),
+                         [(0.01, result["snapshots"][0]["file"])])
         # Atomic writes leave no temporary files behind.
         leftovers = [p for p in glob.glob(os.path.join(self.tmp, "nested", "**"), recursive=True) if ".tmp" in p]
         self.assertEqual(leftovers, [])
@@ -677,6 +706,62 @@ class TestRuns(SphbenchTestCase):
                               capture_output=True, text=True, timeout=TIMEOUT)
         self.assertEqual(proc.returncode, 0, proc.stdout + proc.stderr)
         self.assertEqual(proc.stdout, f"{out}: ok (sphbench.result/1)\n")
+
+    def check_vtp(self, result, out, entry):
+        """The snapshot is well-formed VTK XML PolyData whose appended blocks match its header."""
+        path = os.path.join(os.path.dirname(out), entry["file"])
+        self.assertTrue(path.endswith(".vtp") and os.path.isfile(path), f"snapshot {path} not written")
+        root, blocks, data, start = split_vtp(path)
+        self.assertEqual((root.tag, root.get("type"), root.get("byte_order"), root.get("header_type")),
+                         ("VTKFile", "PolyData", "LittleEndian", "UInt64"))
+        n = result["run"]["fluid_particles"]
+        piece = root.find("PolyData/Piece")
+        self.assertEqual((int(piece.get("NumberOfPoints")), int(piece.get("NumberOfVerts"))), (n, n))
+        self.assertEqual(float(piece.find("FieldData/DataArray[@Name='TimeValue']").text), entry["sim_time"])
+        size = {"Float32": 4, "Float64": 8, "Int64": 8}
+        real = "Float64" if result["context"]["real"] == "double" else "Float32"
+        appended = [a for a in piece.iter("DataArray") if a.get("format") == "appended"]
+        names = [a.get("Name") for a in appended]
+        self.assertEqual(names, [None, "connectivity", "offsets", "velocity", "density", "pressure", "id"])
+        self.assertEqual([int(a.get("offset")) for a in appended], [o for o, _ in blocks])
+        for a, (offset, count) in zip(appended, blocks):
+            self.assertEqual(a.get("type"), "Int64" if a.get("Name") in ("connectivity", "offsets", "id") else real)
+            self.assertEqual(count, n * int(a.get("NumberOfComponents", "1")) * size[a.get("type")], a.get("Name"))
+        # The densities are those of water near rest; the points lie in the container.
+        density = appended[4]
+        fmt = "<%d%s" % (n, "d" if real == "Float64" else "f")
+        rho = struct.unpack_from(fmt, data, start + int(density.get("offset")) + 8)
+        rest = result["run"]["physics"]["rest_density"]
+        self.assertTrue(all(0.5 * rest < r < 1.5 * rest for r in rho), (min(rho), max(rho)))
+        xyz = struct.unpack_from("<%d%s" % (3 * n, fmt[-1]), data, start + int(appended[0].get("offset")) + 8)
+        lo, hi = result["run"]["container"]["min"], result["run"]["container"]["max"]
+        h = result["run"]["support_radius"]
+        for d in range(len(lo)):
+            self.assertTrue(all(lo[d] - h <= x <= hi[d] + h for x in xyz[d::3]), d)
+
+    def test_run_ends_at_time_end_and_progress_ends_at_zero_left(self):
+        # CFL and fixed steps, time.end not a multiple of the step, snapshots between steps.
+        for dt in ("cfl", "0.0007"):
+            with self.subTest(dt=dt):
+                out = os.path.join(self.tmp, f"stops-{dt}.json")
+                args = ["run", os.path.join(SCENARIOS, "dam_break_2d.json"), "--set", "particles=400",
+                        "--set", f"time.dt={dt}", "--set", "time.end=0.01234", "--set",
+                        "measure.snapshots=[0.00333, 0.005, 0.01234]", "--out", out]
+                proc = sphbench(args, self.tmp)  # not --quiet: progress lines on stderr
+                self.assertEqual(proc.returncode, 0, proc.stderr)
+                with open(out, encoding="utf-8") as f:
+                    result = json.load(f)
+                self.assertEqual(result["summary"]["sim_time"], 0.01234)
+                self.assertEqual([(e["time"], e["sim_time"]) for e in result["snapshots"]],
+                                 [(0.00333, 0.00333), (0.005, 0.005), (0.01234, 0.01234)])
+                for e in result["snapshots"]:
+                    self.check_vtp(result, out, e)
+                self.assertEqual(read_pvd(out[:-len(".json")] + ".pvd"),
+                                 [(e["sim_time"], e["file"]) for e in result["snapshots"]])
+                lines = proc.stderr.strip().splitlines()
+                self.assertTrue(lines, "no progress line")
+                self.assertRegex(lines[-1], r" t = 0\.012 / 0\.012 s, step \d+, [0-9.]+ fps, 0 s left")
+                self.assertNotIn("-0", proc.stderr, "a negative time left")
 
     def test_diverged_run_is_a_valid_result(self):
         out = os.path.join(self.tmp, "diverged.json")
