@@ -82,11 +82,17 @@ class Dfsph final : public Solver<D> {
       });
       return IterationError{e.sum[0] / double(std::max<Index>(n, 1)), e.max};
     };
-    // Starts a solve: sum = 0, then the warm start's increments (half the previous sums).
-    const auto warm_start = [&](const std::vector<Real>& previous, Real scale) {
+    // Starts a solve: sum = 0, then the warm start's increments: half the previous sums, at the
+    // particles that the solve's v* compresses (Drho/Dt > 0, or rho* > rho0). The increments
+    // only push (they are >= 0), so a warm start cannot be taken back within the step: the
+    // previous sums in full diverged on a settling tank, and halved everywhere left it ringing
+    // (measured: largest speed 0.29 m/s after 0.54 s, against 0.12 m/s like this).
+    const auto warm_start = [&](const std::vector<Real>& previous, Real scale, bool density) {
       parallel_for(n, [&](Index i) {
         sum[i] = 0;
-        inc[i] = Real(0.5) * previous[size_t(id[i])] * scale;
+        const Real rate = density_rate_at(s, grad, v_star, i);
+        const bool compressed = density ? rho[i] + dt * rate > rho0 : rate > Real(0);
+        inc[i] = compressed ? Real(0.5) * previous[size_t(id[i])] * scale : Real(0);
       });
       apply();
     };
@@ -102,7 +108,7 @@ class Dfsph final : public Solver<D> {
     const Real surface_neighbours = Real(D == 3 ? 20.0 / 32.0 : 7.0 / 12.0) * Real(s.prototype_neighbours);
     if (m_divergence_solve) {
       // The previous sums are stored times dt (a velocity potential: dt-free).
-      warm_start(m_warm_divergence, inv_dt);
+      warm_start(m_warm_divergence, inv_dt, false);
       const IterationOutcome o = iterate(
           m_divergence,
           [&] {
@@ -123,7 +129,7 @@ class Dfsph final : public Solver<D> {
     }
 
     parallel_for(n, [&](Index i) { v_star[i] += dt * a_other[i]; });
-    warm_start(m_warm_density, Real(1));
+    warm_start(m_warm_density, Real(1), true);
     const Real inv_dt2 = inv_dt * inv_dt;
     const IterationOutcome o = iterate(
         m_density,
@@ -164,6 +170,10 @@ SolverInfo dfsph_info() {
       "constant-density solve";
   info.params = iteration_params(density_iteration);
   for (auto& p : iteration_params(divergence_iteration)) info.params.push_back(p);
+  info.check_parameters = [](const Json& p) {
+    read_iteration_control(p, density_iteration);
+    read_iteration_control(p, divergence_iteration);
+  };
   info.params.push_back({"divergence_solve", ParamSpec::Kind::choice, "the divergence solve before the density solve",
                          Json("on"), 0, 0, false, {"on", "off"}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<Dfsph<2>>(p, s); };

@@ -13,9 +13,10 @@
 //       v* += dt a_p(pr increments)                                                 [BK17 Alg. 3]
 //     until the stop rule's max(rho* - rho0, 0) / rho0 is at most max_density_error.
 // The integrated pressure acceleration is the sum of every increment's, so v(t + dt) = v*.
-// Each solve is warm-started from half the sums of the previous step (per particle id): the
-// papers start from the previous sums; halved, as IISPH's pressure, so that an overshoot that
-// the clamped increments cannot take back stays small. An iteration measures the error of the
+// Each solve is warm-started from the previous step's sums (per particle id), halved and only
+// where this step's v* compresses: the increments are clamped to push only (as SPlisHSPlasH's),
+// so an overshoot cannot be taken back; the papers' full previous sums diverged on a settling
+// tank here. An iteration measures the error of the
 // current v*, then (unless the stop rule holds) applies its increments.
 // References: [BK15] Bender & Koschier 2015, "Divergence-Free Smoothed Particle Hydrodynamics",
 //             SCA; [BK17] Bender & Koschier 2017, "Divergence-Free SPH for Incompressible and

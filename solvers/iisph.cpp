@@ -109,6 +109,7 @@ SolverInfo iisph_info() {
       "Implicit incompressible SPH (Ihmsen, Cornelis, Solenthaler, Horvath, Teschner 2014, IEEE TVCG 20(3)): pressure "
       "Poisson equation by relaxed Jacobi";
   info.params = iteration_params(iisph_iteration);
+  info.check_parameters = [](const Json& p) { read_iteration_control(p, iisph_iteration); };
   info.params.push_back({"omega", ParamSpec::Kind::number, "relaxation of the Jacobi update", Json(0.5), 0, 1, true, {}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<Iisph<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<Iisph<3>>(p, s); };

@@ -22,7 +22,7 @@ IterationControl read_iteration_control(const Json& params, const IterationDefau
   c.tolerance = params.at(d.tolerance_name).get<double>();
   c.rule = params.at(d.prefix + "stop_rule").get<std::string>() == "max" ? StopRule::max : StopRule::mean;
   if (c.min_iterations > c.max_iterations)
-    throw InputError("", "", "expected " + d.prefix + "min_iterations <= " + d.prefix + "max_iterations, got " +
+    throw InputError("", "/" + d.prefix + "min_iterations", "expected " + d.prefix + "min_iterations <= " + d.prefix + "max_iterations, got " +
                                  std::to_string(c.min_iterations) + " > " + std::to_string(c.max_iterations));
   return c;
 }

@@ -73,7 +73,8 @@ struct IterationDefaults {
 };
 
 std::vector<ParamSpec> iteration_params(const IterationDefaults& d);
-// Reads them from resolved parameters; min_iterations > max_iterations is an input error.
+// Reads them from resolved parameters; min_iterations > max_iterations is an input error
+// (InputError("", "/<prefix>min_iterations", ...): SolverInfo::check_parameters' form).
 IterationControl read_iteration_control(const Json& params, const IterationDefaults& d);
 // The parameters as recorded in a result.
 void write_iteration_control(Json& params, const IterationControl& c, const IterationDefaults& d);

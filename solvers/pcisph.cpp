@@ -23,6 +23,7 @@ SolverInfo pcisph_info() {
   info.name = "pcisph";
   info.description = "Classic PCISPH (Solenthaler & Pajarola 2009): error term rho* - rho0";
   info.params = pcisph_common_params();
+  info.check_parameters = pcisph_check_parameters;
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<Pcisph<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<Pcisph<3>>(p, s); };
   return info;

@@ -24,6 +24,7 @@ const IterationDefaults pcisph_iteration{"", "max_density_error",
 }  // namespace
 
 std::vector<ParamSpec> pcisph_common_params() { return iteration_params(pcisph_iteration); }
+void pcisph_check_parameters(const Json& params) { read_iteration_control(params, pcisph_iteration); }
 
 template <int D>
 PredictorCorrector<D>::PredictorCorrector(const Json& params, const State<D>& s)

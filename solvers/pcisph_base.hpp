@@ -35,6 +35,7 @@ inline double pcisph_delta(double gradient_sum, double dt, double mass, double r
 
 // Parameters common to the family (min_iterations, max_iterations, max_density_error, stop_rule).
 std::vector<ParamSpec> pcisph_common_params();
+void pcisph_check_parameters(const Json& params);
 
 template <int D>
 class PredictorCorrector : public Solver<D> {

@@ -60,6 +60,7 @@ SolverInfo pcisph_splash_info() {
   info.name = "pcisph_splash";
   info.description = "Improved-splash PCISPH (Niu, Lin, Li 2024): error term max(e_div, e_den)";
   info.params = pcisph_common_params();
+  info.check_parameters = pcisph_check_parameters;
   info.params.push_back({"error_term", ParamSpec::Kind::choice, "density-error term", Json("max"), 0, 0, false,
                          {"density", "divergence", "max"}});
   info.params.push_back({"pressure_update", ParamSpec::Kind::choice, "p += delta rho_err, or p = delta rho_err",

@@ -67,9 +67,10 @@ Json resolve_parameters(const Scenario& sc, const SolverInfo& info) {
       }
     }
     reader.finish();
+    if (info.check_parameters) info.check_parameters(out);
   } catch (const InputError& e) {
     // Re-anchor the pointer under /solver/<name>.
-    throw InputError(e.file(), base + e.pointer(), e.pointer().empty() || e.expected().rfind("unknown key", 0) != 0
+    throw InputError(e.file().empty() ? sc.file : e.file(), base + e.pointer(), e.pointer().empty() || e.expected().rfind("unknown key", 0) != 0
                                                          ? e.expected()
                                                          : e.expected() + " (parameters of " + info.name + ": " + [&] {
                                                              std::string s;

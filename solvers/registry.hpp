@@ -30,6 +30,9 @@ struct SolverInfo {
   std::string name;
   std::string description;
   std::vector<ParamSpec> params;
+  // Checks that span parameters (e.g. min_iterations <= max_iterations) on the resolved
+  // parameters; throws InputError("", "/key", expected), re-anchored under /solver/<name>. Optional.
+  std::function<void(const Json&)> check_parameters;
   SolverFactory<2> make2;
   SolverFactory<3> make3;
 };

@@ -1,6 +1,7 @@
 // Solver invariants, one body run over every registered solver (DESIGN section 4).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "benchmarks/driver.hpp"
@@ -292,4 +293,141 @@ TEST(Pcisph, DeltaFromPrototype) {
   const double g = 1.234e9, m = 0.1, rho0 = 1000;
   EXPECT_NEAR(pcisph_delta(g, 0.0005, m, rho0) / pcisph_delta(g, 0.001, m, rho0), 4.0, 1e-9);
   EXPECT_NEAR(pcisph_delta(g, 0.001, m, rho0), 1.0 / (2 * std::pow(0.001 * m / rho0, 2) * g), 1e-3);
+}
+
+// The implicit solvers' diagonal [IISPH a_ii, DFSPH alpha]: the density rate that one particle's
+// unit pr = p/rho^2 causes at itself through the shared pressure force (walls mirrored) equals
+// -D_i, computed as the product of the two passes (pressure_force, density_rate_at) and
+// compared with pressure_diagonal's closed form, at an interior, a wall and a surface particle.
+template <int D>
+void check_diagonal(const Json& j) {
+  State<D> s = build_state<D>(scenario_from(j));
+  s.update_neighbours();
+  StepGradients<D> grad;
+  compute_density_and_gradients(s, grad);
+  const Index n = s.fluid.size();
+  const size_t count = static_cast<size_t>(n);
+  std::vector<Real> diag(count), pr(count, Real(0));
+  std::vector<Vec<D>> a(count);
+  pressure_diagonal(s, grad, diag.data());
+  // Interior: the most neighbours; wall: the most boundary neighbours; surface: the fewest.
+  Index inner = 0, wall = 0, top = 0;
+  for (Index i = 0; i < n; ++i) {
+    if (s.ff.count(i) + s.fb.count(i) > s.ff.count(inner) + s.fb.count(inner) && s.fb.count(i) == 0) inner = i;
+    if (s.fb.count(i) > s.fb.count(wall)) wall = i;
+    if (s.ff.count(i) + s.fb.count(i) < s.ff.count(top) + s.fb.count(top)) top = i;
+  }
+  ASSERT_GT(s.fb.count(wall), 0);
+  for (Index i : {inner, wall, top}) {
+    std::fill(pr.begin(), pr.end(), Real(0));
+    pr[size_t(i)] = 1;
+    pressure_force(s, grad, pr.data(), a.data(), [](Index) {});
+    const double product = density_rate_at(s, grad, a.data(), i);
+    EXPECT_NEAR(-product, diag[size_t(i)], 1e-4 * diag[size_t(i)]) << "D=" << D << " particle " << i;
+    EXPECT_GT(diag[size_t(i)], 0.0);
+  }
+  // The rate of a linear field u = A x is the kernel-evaluating divergence pass's, to rounding.
+  std::vector<Vec<D>> u(count);
+  for (Index i = 0; i < n; ++i) u[size_t(i)] = Real(0.3) * s.fluid.x[i] + Real(0.1) * Vec<D>::Ones() * s.fluid.x[i][0];
+  std::vector<Real> rho(count), div(count);
+  compute_density_and_divergence(s, s.fluid.x.data(), u.data(), rho.data(), div.data());
+  for (Index i = 0; i < n; ++i)
+    ASSERT_NEAR(density_rate_at(s, grad, u.data(), i), div[size_t(i)], 1e-4 * std::abs(div[size_t(i)]) + 1e-3) << i;
+}
+
+TEST(ImplicitPasses, DiagonalIsTheProductOfForceAndRate) {
+  Json j2 = base_2d();
+  check_diagonal<2>(j2);
+  const Json j3 = Json::parse(R"({
+    "schema": "sphbench.scenario/1", "name": "t", "dimension": 3,
+    "container": {"min": [0, 0, 0], "max": [0.24, 0.3, 0.24]},
+    "fluid": [{"min": [0, 0, 0], "max": [0.24, 0.16, 0.24]}],
+    "spacing": 0.02, "time": {"end": 0.1}
+  })");
+  check_diagonal<3>(j3);
+}
+
+// IISPH's relaxed Jacobi solves the step's pressure equation: on a block falling onto the
+// floor, a tolerance far below the default takes more iterations and meets it; the residual of
+// the last iteration is what the report says, and p >= 0.
+TEST(Iisph, JacobiConvergesToATightTolerance) {
+  Json j = base_2d();
+  j["fluid"] = Json::array({Json{{"min", {0, 0}}, {"max", {0.2, 0.3}}, {"velocity", {0, -1}}}});
+  j["time"] = {{"end", 0.02}, {"dt", 0.001}};
+  const Scenario loose = scenario_from(j);
+  j["solver"] = {{"iisph", {{"max_density_error", 1e-5}, {"max_iterations", 2000}}}};
+  const Scenario tight = scenario_from(j);
+  State<2> a = build_state<2>(loose), b = build_state<2>(tight);
+  auto sa = make<2>("iisph", loose, a);
+  auto sb = make<2>("iisph", tight, b);
+  const TimeStepRule rule = time_rule(loose);
+  int more = 0;
+  for (int k = 0; k < 20; ++k) {
+    const StepResult ra = sa->step(a, rule, nullptr);
+    const StepResult rb = sb->step(b, rule, nullptr);
+    ASSERT_FALSE(rb.pressure.max_iterations_hit) << "step " << k;
+    EXPECT_LE(rb.pressure.solver_error, 1e-5);
+    EXPECT_LE(ra.pressure.solver_error, 1e-3);
+    more += rb.pressure.iterations > ra.pressure.iterations;
+    for (Real p : b.fluid.p) ASSERT_GE(p, 0.0f);
+  }
+  EXPECT_GT(more, 10) << "the tight tolerance must bind";
+}
+
+// DFSPH: the divergence solve's iterations are within their bounds, its residual within its
+// tolerance whenever it stopped before its maximum, and its counted stops equal those steps;
+// switching it off (the ablation) records no divergence solve.
+TEST(Dfsph, DivergenceSolveWithinBoundsAndSwitchable) {
+  Json j = base_2d();
+  j["fluid"] = Json::array({Json{{"min", {0, 0.1}}, {"max", {0.2, 0.3}}, {"velocity", {0, -1}}}});
+  j["time"] = {{"end", 0.15}, {"dt_max", 0.002}};
+  j["solver"] = {{"dfsph", {{"divergence_min_iterations", 2}, {"divergence_max_iterations", 6}, {"max_divergence_error", 0.0002}}}};
+  set_threads(2);
+  const Json r = run_simulation(prepare_run(scenario_from(j), "dfsph", 2));
+  ASSERT_EQ(r["status"], "ok");
+  const Json& s = r["series"];
+  ASSERT_TRUE(s.contains("divergence_iterations"));
+  int hits = 0, below = 0;
+  for (size_t k = 0; k < s["t"].size(); ++k) {
+    const int it = s["divergence_iterations"][k].get<int>();
+    EXPECT_GE(it, 2);
+    EXPECT_LE(it, 6);
+    const bool hit = it == 6 && s["divergence_error"][k].get<double>() > 0.0002;
+    hits += hit;
+    if (!hit) {
+      ++below;
+      EXPECT_LE(s["divergence_error"][k].get<double>(), 0.0002);
+    }
+  }
+  EXPECT_GT(below, 0);
+  EXPECT_EQ(r["summary"]["divergence_max_iterations_hit"].get<int>(), hits);
+  j["solver"] = {{"dfsph", {{"divergence_solve", "off"}}}};
+  const Json off = run_simulation(prepare_run(scenario_from(j), "dfsph", 2));
+  ASSERT_EQ(off["status"], "ok");
+  EXPECT_FALSE(off["series"].contains("divergence_iterations"));
+  EXPECT_FALSE(off["summary"].contains("divergence_iterations_avg"));
+}
+
+// stop_rule = max binds: every step of an iterative solver that stopped before max_iterations
+// has its largest predicted compression within the tolerance (the solver's residual is then
+// the largest), and the mean rule's steps need no more iterations than the max rule's.
+TEST_P(EverySolver, MaxStopRuleBindsTheLargestCompression) {
+  const SolverInfo* info = builtin_registry().find(GetParam());
+  const bool iterative = std::any_of(info->params.begin(), info->params.end(), [](auto& p) { return p.name == "stop_rule"; });
+  if (!iterative) GTEST_SKIP() << GetParam() << " has no stop rule";
+  Json j = base_2d();
+  j["fluid"] = Json::array({Json{{"min", {0, 0}}, {"max", {0.15, 0.3}}}});
+  j["time"] = {{"end", 0.2}, {"dt_max", 0.002}};
+  set_threads(2);
+  double it_mean = 0, it_max = 0;
+  for (const char* rule : {"mean", "max"}) {
+    j["solver"] = {{GetParam(), {{"stop_rule", rule}, {"max_density_error", 0.002}, {"max_iterations", 200}}}};
+    const Json r = run_simulation(prepare_run(scenario_from(j), GetParam(), 2));
+    ASSERT_EQ(r["status"], "ok") << rule;
+    const Json& s = r["series"];
+    for (size_t k = 0; k < s["t"].size(); ++k)
+      if (s["iterations"][k].get<int>() < 200) EXPECT_LE(s["solver_error"][k].get<double>(), 0.002) << rule << " step " << k;
+    (std::string(rule) == "max" ? it_max : it_mean) = r["summary"]["iterations_avg"].get<double>();
+  }
+  EXPECT_GT(it_max, it_mean) << "the largest compression is a stricter rule than the mean";
 }
