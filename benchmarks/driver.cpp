@@ -29,6 +29,9 @@ struct StepRow {
   double solver_error = 0;
   bool max_hit = false;
   double divergence_fraction = -1;
+  int divergence_iterations = -1;  // dfsph's divergence solve (<0: none)
+  double divergence_error = 0;
+  bool divergence_max_hit = false;
   PhaseSeconds seconds;
   bool measured = false;
   StepMetrics m;
@@ -51,6 +54,9 @@ class Recorder final : public StepObserver<D> {
     row.solver_error = r.pressure.solver_error;
     row.max_hit = r.pressure.max_iterations_hit;
     row.divergence_fraction = r.pressure.divergence_fraction;
+    row.divergence_iterations = r.pressure.divergence_iterations;
+    row.divergence_error = r.pressure.divergence_error;
+    row.divergence_max_hit = r.pressure.divergence_max_iterations_hit;
     row.seconds = r.seconds;
     if (m_has_pending) {
       row.measured = true;
@@ -73,7 +79,8 @@ double safe_div(double a, double b) { return b > 0 ? a / b : 0.0; }
 Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
   PhaseSeconds total;
   double de_avg = 0, de_max = 0, de_abs = 0, de_signed = 0, de_peak = 0, splash_max = 0, it_sum = 0, err_sum = 0;
-  int it_max = 0, hits = 0;
+  int it_max = 0, hits = 0, div_steps = 0, div_hits = 0;
+  double div_sum = 0;
   size_t measured = 0;
   for (auto& r : rows) {
     total += r.seconds;
@@ -81,6 +88,11 @@ Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
     err_sum += r.solver_error;
     it_max = std::max(it_max, r.iterations);
     hits += r.max_hit ? 1 : 0;
+    if (r.divergence_iterations >= 0) {
+      ++div_steps;
+      div_sum += r.divergence_iterations;
+      div_hits += r.divergence_max_hit ? 1 : 0;
+    }
     if (!r.measured) continue;
     ++measured;
     de_avg += r.m.density.avg;
@@ -110,6 +122,10 @@ Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
   s["iterations_max"] = it_max;
   s["max_iterations_hit"] = hits;
   s["solver_error_avg"] = safe_div(err_sum, steps);
+  if (div_steps > 0) {  // a solver with a divergence solve (dfsph)
+    s["divergence_iterations_avg"] = safe_div(div_sum, div_steps);
+    s["divergence_max_iterations_hit"] = div_hits;
+  }
   s["splash_fraction_max"] = splash_max;
   s["phase_seconds"] = {{"neighbour_search", total.neighbour_search}, {"non_pressure", total.non_pressure},
                         {"pressure_solve", total.pressure_solve}, {"integrate", total.integrate},
@@ -164,9 +180,12 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
   for (auto k : keys) s[k] = Json::array();
   s["probe_pressure"] = Json::array();
   bool has_div = false, has_front = false;
+  bool has_div_solve = false;
   for (auto* r : m) has_div |= r->divergence_fraction >= 0;
+  for (auto* r : m) has_div_solve |= r->divergence_iterations >= 0;
   for (auto* r : m) has_front |= r->m.has_front;
   if (has_div) s["divergence_fraction"] = Json::array();
+  if (has_div_solve) s["divergence_iterations"] = Json::array(), s["divergence_error"] = Json::array();
   if (has_front) s["front_x"] = Json::array(), s["column_height"] = Json::array();
   for (size_t k = 0; k < m.size(); k += stride) {
     const StepRow& r = *m[k];
@@ -185,6 +204,7 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
     s["step_wall_s"].push_back(r.seconds.solver());
     s["probe_pressure"].push_back(r.m.probe_pressure);
     if (has_div) s["divergence_fraction"].push_back(r.divergence_fraction);
+    if (has_div_solve) s["divergence_iterations"].push_back(r.divergence_iterations), s["divergence_error"].push_back(r.divergence_error);
     if (has_front) s["front_x"].push_back(r.m.front_x), s["column_height"].push_back(r.m.column_height);
   }
   s["stride"] = stride;
