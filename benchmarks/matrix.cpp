@@ -25,8 +25,25 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::vector<std::string> known_tables = {"table1", "table2"};
-const std::vector<std::string> known_plots = {"figure3", "figure4", "snapshots", "ablation"};
+const std::vector<std::string> known_tables = {"table1", "table2", "solvers", "work_precision", "stability"};
+const std::vector<std::string> known_plots = {"figure3", "figure4", "snapshots", "ablation", "work_precision", "stability"};
+
+bool solver_has_parameter(const std::string& solver, const std::string& param) {
+  const SolverInfo* info = builtin_registry().find(solver);
+  if (!info) return false;
+  for (auto& p : info->params)
+    if (p.name == param) return true;
+  return false;
+}
+
+// Whether the solver-specific axis `solver.<name>.<param>` (or `solver.*.<param>`: every solver
+// that has the parameter) applies to a cell of `solver`.
+bool axis_applies(const std::string& axis, const std::string& solver) {
+  const size_t dot = axis.find('.', 7);
+  const std::string target = axis.substr(7, dot - 7);
+  if (target == "*") return solver_has_parameter(solver, axis.substr(dot + 1));
+  return target == solver;
+}
 
 std::string sanitize(const std::string& s) {
   std::string out;
@@ -138,7 +155,10 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
   std::vector<int> dims = {2, 3};
   std::vector<int> repeats = {0};
   for (const std::string& key : axes.keys()) {
-    const Json& v = axes.raw(key);
+    Json all_solvers = Json::array();  // "solver": "all" is every registered solver, in the registry's order
+    if (key == "solver" && axes.raw(key) == Json("all"))
+      for (auto& info : builtin_registry().all()) all_solvers.push_back(info.name);
+    const Json& v = all_solvers.empty() ? axes.raw(key) : all_solvers;
     if (key == "repeats") {
       if (v.is_number_integer()) {
         const long long n = axes.integer("repeats", 1, 10000);
@@ -147,7 +167,9 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
         continue;
       }
     }
-    if (!v.is_array()) axes.fail(key, "expected a non-empty array of values" + std::string(key == "repeats" ? " or a count" : "") + ", got " + describe(v));
+    if (!v.is_array())
+      axes.fail(key, "expected a non-empty array of values" + std::string(key == "repeats" ? " or a count" : key == "solver" ? " or \"all\"" : "") +
+                         ", got " + describe(v));
     if (v.empty()) axes.fail(key, "expected a non-empty array of values, got an empty axis");
     for (size_t a = 0; a < v.size(); ++a)
       for (size_t b = a + 1; b < v.size(); ++b)
@@ -178,12 +200,24 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
     } else if (key == "threads") {
       each_int(1, 1024);
       if (threads_override <= 0) list.push_back({key, std::vector<Json>(v.begin(), v.end())});
+    } else if (key.rfind("solver.*.", 0) == 0) {
+      // A parameter of every solver that has it (solver_has_parameter); the other solvers'
+      // cells do not multiply by it.
+      const std::string name = key.substr(9);
+      bool any = false;
+      for (auto& info : builtin_registry().all()) any |= solver_has_parameter(info.name, name);
+      if (!any) axes.fail(key, "no registered solver has a parameter '" + name + "'");
+      list.push_back({key, std::vector<Json>(v.begin(), v.end())});
     } else {
       if (key.find('.') == std::string::npos && key != "spacing" && key != "jitter" && key != "seed")
         axes.fail(key, "unknown axis '" + key + "', expected solver, particles, dimension, threads, repeats or a dotted parameter path such as time.end");
       list.push_back({key, std::vector<Json>(v.begin(), v.end())});
     }
   }
+  const bool has_solver_axis = std::any_of(list.begin(), list.end(), [](const Axis& a) { return a.name == "solver"; });
+  for (auto& ax : list)
+    if (ax.name.rfind("solver.*.", 0) == 0 && !has_solver_axis)
+      axes.fail(ax.name, "expected a solver axis beside it (solver.*.<parameter> applies to the solver axis' solvers that have it)");
   m.axes = doc.at("axes");
   if (auto rep = r.optional_object("report")) {
     auto names = [&](const char* key, const std::vector<std::string>& known) {
@@ -224,8 +258,7 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
       for (auto& sv : solver_axis->values) {
         double p = 1;
         for (auto& ax : list)
-          if (ax.name.rfind("solver.", 0) == 0 && ax.name != "solver" &&
-              ax.name.substr(7, ax.name.find('.', 7) - 7) == sv.get<std::string>())
+          if (ax.name.rfind("solver.", 0) == 0 && ax.name != "solver" && axis_applies(ax.name, sv.get<std::string>()))
             p *= double(ax.values.size());
         specific += p;
       }
@@ -260,13 +293,13 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
       for (size_t a = 0; a < list.size(); ++a) {
         const Axis& ax = list[a];
         const Json& val = ax.values[k[a]];
+        std::string dotted = ax.name;
         if (ax.name.rfind("solver.", 0) == 0 && ax.name != "solver") {
-          const std::string target = ax.name.substr(7, ax.name.find('.', 7) - 7);
-          const std::string chosen = solver.empty() ? "" : solver;
-          if (!chosen.empty() && target != chosen) {
+          if (!solver.empty() && !axis_applies(ax.name, solver)) {
             if (k[a] != 0) duplicate_of_first = true;
             continue;
           }
+          if (ax.name.rfind("solver.*.", 0) == 0) dotted = "solver." + solver + "." + ax.name.substr(9);
         }
         params[ax.name] = val;
         if (ax.name == "solver") continue;
@@ -274,7 +307,7 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
           threads = val.get<int>();
           continue;
         }
-        set_dotted(doc_cell, ax.name, val, path);
+        set_dotted(doc_cell, dotted, val, path);
       }
       if (!duplicate_of_first)
         for (int rep : repeats) {
@@ -303,6 +336,7 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
             std::string key = it.key();
             const std::string prefix = "solver." + spec.solver + ".";
             if (key.rfind(prefix, 0) == 0) key = key.substr(prefix.size());
+            if (key.rfind("solver.*.", 0) == 0) key = key.substr(9);
             id += "-" + key + "=" + value_text(it.value());
           }
           id += "-t" + std::to_string(threads) + "-r" + std::to_string(rep);
