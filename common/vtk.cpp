@@ -67,12 +67,14 @@ std::string vtp_snapshot(const State<D>& s) {
   head += "<?xml version=\"1.0\"?>\n";
   head += "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
   head += "  <PolyData>\n";
+  // The dataset's field data belongs to PolyData, before the Piece: VTK's reader ignores a
+  // FieldData inside the Piece.
+  head += "    <FieldData>\n";
+  head += "      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">" +
+          format_double(s.t) + "</DataArray>\n";
+  head += "    </FieldData>\n";
   head += "    <Piece NumberOfPoints=\"" + N + "\" NumberOfVerts=\"" + N +
           "\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
-  head += "      <FieldData>\n";
-  head += "        <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">" +
-          format_double(s.t) + "</DataArray>\n";
-  head += "      </FieldData>\n";
   head += "      <Points>\n";
   head += "        <DataArray type=\"" + R + "\" NumberOfComponents=\"3\" " + off(0);
   head += "      </Points>\n";

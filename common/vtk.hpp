@@ -3,7 +3,7 @@
 // collection (.pvd) that lists them with their times; ParaView and VTK's XML readers open both.
 // A snapshot holds the fluid only: points (z = 0 in 2D), one vertex cell per particle, point data
 // velocity [m/s], density [kg/m^3], pressure [Pa] and the stable particle id; the state's time [s]
-// as the field TimeValue. Floating arrays are Float32 in the float build and Float64 in the double
+// as the dataset's field TimeValue (in PolyData, before the Piece, where VTK reads it). Floating arrays are Float32 in the float build and Float64 in the double
 // build; ids, connectivity and offsets are Int64; every block is a little-endian UInt64 byte count
 // followed by its bytes, and a DataArray's offset counts from the byte after the '_' marker.
 // References: VTK file formats (VTK User's Guide, "XML File Formats"); format agreed with the

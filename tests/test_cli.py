@@ -717,7 +717,8 @@ class TestRuns(SphbenchTestCase):
         n = result["run"]["fluid_particles"]
         piece = root.find("PolyData/Piece")
         self.assertEqual((int(piece.get("NumberOfPoints")), int(piece.get("NumberOfVerts"))), (n, n))
-        self.assertEqual(float(piece.find("FieldData/DataArray[@Name='TimeValue']").text), entry["sim_time"])
+        # The time is the dataset's field data (PolyData's, where VTK's reader looks; not the Piece's).
+        self.assertEqual(float(root.find("PolyData/FieldData/DataArray[@Name='TimeValue']").text), entry["sim_time"])
         size = {"Float32": 4, "Float64": 8, "Int64": 8}
         real = "Float64" if result["context"]["real"] == "double" else "Float32"
         appended = [a for a in piece.iter("DataArray") if a.get("format") == "appended"]

@@ -79,8 +79,11 @@ void check_snapshot(Index n) {
                          "byte_order=\"LittleEndian\" header_type=\"UInt64\">", 0), 0u);
   EXPECT_NE(header.find("<Piece NumberOfPoints=\"" + std::to_string(n) + "\" NumberOfVerts=\"" + std::to_string(n) + "\""),
             std::string::npos);
-  EXPECT_NE(header.find("Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">0.12345678901234566<"), std::string::npos)
-      << "the state's time, to double precision";
+  // The state's time, to double precision, in the dataset's FieldData (before the Piece).
+  const size_t time_at = header.find("<PolyData>\n    <FieldData>\n      <DataArray type=\"Float64\" Name=\"TimeValue\" "
+                                     "NumberOfTuples=\"1\" format=\"ascii\">0.12345678901234566</DataArray>");
+  EXPECT_NE(time_at, std::string::npos);
+  EXPECT_LT(time_at, header.find("<Piece"));
 
   const std::vector<Attributes> arrays = data_arrays(header);
   ASSERT_EQ(arrays.size(), 8u);  // TimeValue, Points, connectivity, offsets, velocity, density, pressure, id
