@@ -26,6 +26,12 @@ import xml.etree.ElementTree as ET
 
 import jsonschema
 
+try:  # VTK's own reader, where Debian's python3-vtk9 is installed (optional: the checks above suffice)
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+except ImportError:
+    vtkXMLPolyDataReader = None
+
 SPHBENCH = os.environ.get("SPHBENCH", "")
 SOURCE_DIR = os.path.abspath(os.environ.get("SPHBENCH_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..")))
 SCHEMAS = os.path.join(SOURCE_DIR, "schemas")
@@ -739,6 +745,16 @@ class TestRuns(SphbenchTestCase):
         h = result["run"]["support_radius"]
         for d in range(len(lo)):
             self.assertTrue(all(lo[d] - h <= x <= hi[d] + h for x in xyz[d::3]), d)
+        if vtkXMLPolyDataReader is not None:
+            reader = vtkXMLPolyDataReader()
+            reader.SetFileName(path)
+            reader.Update()
+            pd = reader.GetOutput()
+            self.assertEqual((pd.GetNumberOfPoints(), pd.GetNumberOfVerts()), (n, n), "VTK reads another count")
+            self.assertEqual(vtk_to_numpy(pd.GetFieldData().GetArray("TimeValue"))[0], entry["sim_time"])
+            self.assertEqual(vtk_to_numpy(pd.GetPointData().GetArray("density")).tolist(), list(rho))
+            self.assertEqual(vtk_to_numpy(pd.GetPoints().GetData()).ravel().tolist(), list(xyz))
+            self.assertEqual(sorted(vtk_to_numpy(pd.GetPointData().GetArray("id")).tolist()), list(range(n)))
 
     def test_run_ends_at_time_end_and_progress_ends_at_zero_left(self):
         # CFL and fixed steps, time.end not a multiple of the step, snapshots between steps.
