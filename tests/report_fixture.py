@@ -19,6 +19,9 @@ The folders are made on first use (folder(name)), once per test process, in a te
     valid/   the validation section: dam_break_mm_2d at 10 particles across a (the whole
              0.19 s) and hydrostatic_2d at 10 rows (0.3 s), every solver, and one dam break cut
              short (not compared); its index has the validation matrices' empty report block
+    five/, studies/, ablation2/   `sphbench matrix` on tiny splash_2d matrices (STUDY_MATRICES):
+             every solver side by side; the work-precision and stability axes; error_term x
+             pressure_update
 Static fixtures of other schema versions are in tests/data/report/.
 """
 import csv
@@ -163,7 +166,44 @@ def make_valid(folder):
     CELLS["valid"] = entries
 
 
+# The study folders: real `sphbench matrix` runs of tiny matrices on splash_2d (300 particles,
+# 0.5 s, one thread), each with the report block of its bundled counterpart.
+TINY = {"particles": [300], "time.end": [0.5], "measure.snapshots": [[]], "threads": [1]}
+STUDY_MATRICES = {
+    # Every solver at CFL 1.0 with dt_max 50 ms: the two PCISPH solvers diverge (at 0.35-0.4 s).
+    "five": {"axes": dict(TINY, **{"solver": "all", "time.cfl": [1.0], "time.dt_max": [0.05]}),
+             "report": {"tables": ["solvers"]}},
+    # Two tolerances (two sound speeds for wcsph) at two CFL numbers, 2 seeds of a 1% jitter.
+    "studies": {"axes": dict(TINY, **{"solver": "all", "solver.*.max_density_error": [0.01, 0.001],
+                                      "solver.wcsph.c": [20, 40], "time.cfl": [0.2, 1.0],
+                                      "time.dt_max": [0.05], "jitter": [0.01], "repeats": 2}),
+                "report": {"tables": ["work_precision", "stability"], "plots": ["work_precision", "stability"]}},
+    # pcisph_splash's error_term x pressure_update at CFL 0.5, 2 seeds.
+    "ablation2": {"axes": dict(TINY, **{"solver": ["pcisph_splash"],
+                                        "solver.pcisph_splash.error_term": ["density", "divergence", "max"],
+                                        "solver.pcisph_splash.pressure_update": ["accumulate", "assign"],
+                                        "time.cfl": [0.5], "time.dt_max": [0.05], "jitter": [0.01],
+                                        "repeats": 2}),
+                  "report": {"plots": ["ablation"]}},
+}
+
+
+def make_study(name, path):
+    """Runs the tiny matrix STUDY_MATRICES[name] with `sphbench matrix` into `path`."""
+    spec = STUDY_MATRICES[name]
+    doc = {"schema": "sphbench.matrix/1", "name": name, "description": "tests/report_fixture.py",
+           "scenarios": [os.path.join(SCENARIOS, "splash_2d.json")], "axes": spec["axes"], "report": spec["report"]}
+    mpath = os.path.join(tmp(), name + ".matrix.json")
+    save(mpath, doc)
+    p = subprocess.run([SPHBENCH, "matrix", mpath, "--out-dir", path, "--quiet"], capture_output=True, text=True,
+                       timeout=600)
+    if p.returncode not in (0, 1):  # 1: some cell diverged (still a complete matrix)
+        raise RuntimeError(f"sphbench matrix {mpath}: exit {p.returncode}: {p.stderr[-2000:]}")
+    CELLS[name] = load(os.path.join(path, "matrix.json"))["cells"]
+
+
 MAKERS = {"hydro": make_hydro, "splash": make_splash, "valid": make_valid}
+MAKERS.update({name: (lambda n: lambda path: make_study(n, path))(name) for name in STUDY_MATRICES})
 
 
 def require_program():

@@ -4,8 +4,9 @@ import io
 import re
 
 from .load import config_label, variant_label, varying_keys
+from .study import divergence_time
 from .style import cycle_colours, pyplot, save
-from .text import csv_number, fmt_ms, md_escape, mean_std
+from .text import csv_number, fmt, fmt_ms, md_escape, mean_std
 
 ABLATION_METRICS = (("density_error_avg", "density error (mean compression)"),
                     ("density_error_max", "density error max (per-step largest, mean)"),
@@ -162,6 +163,102 @@ def ablation_markdown(panels):
     return "\n".join(lines)
 
 
+# The survival table's errors and splash fraction: summary metrics, of a diverged run up to its divergence.
+SURVIVAL_METRICS = (("density_error_avg", "mean compression"), ("density_error_max", "largest compression"),
+                    ("splash_fraction_max", "splash fraction"))
+
+
+def variant_parameters(cell):
+    """(error_term, pressure_update) of a pcisph_splash cell (its resolved parameters, else the
+    defaults); None for another solver."""
+    if cell.solver != "pcisph_splash":
+        return None
+    p = cell.solver_parameters
+    return (str(p.get("error_term", "max")), str(p.get("pressure_update", "accumulate")))
+
+
+def build_survival(cells):
+    """Per panel (scenario and configuration other than particles) and variant (error_term x
+    pressure_update, and any other solver) and particle count: how many runs there were, how
+    many ran to the end, their times of divergence, and the summary errors and splash fraction
+    of every run with a result (a diverged run up to its divergence)."""
+    panels = {}
+    for c in sorted(cells, key=lambda c: c.order):
+        scenario, items = c.config
+        rest = tuple((k, v) for k, v in items if k != "particles")
+        p = panels.setdefault((scenario, rest), {"dimension": c.dimension, "rows": {}})
+        key = (variant_label(c), c.particles())
+        p["rows"].setdefault(key, {"label": key[0], "particles": key[1], "variant": variant_parameters(c),
+                                   "solver": c.solver, "cells": []})["cells"].append(c)
+    varying = varying_keys(panels.keys())
+    out = []
+    for (scenario, rest), p in panels.items():
+        rows = []
+        for r in p["rows"].values():
+            cs = r["cells"]
+            ran = [c for c in cs if c.status in ("ok", "diverged") and c.result is not None]
+            times = [t for t in (divergence_time(c) for c in cs) if t is not None]
+            ends = [c.summary("sim_time") for c in ran]
+            stats = {m: mean_std([v for v in (c.summary(m) for c in ran) if v is not None]) for m, _ in SURVIVAL_METRICS}
+            rows.append(dict(r, n=len(ran), ended=sum(c.status == "ok" for c in ran), times=times,
+                             t_diverged=mean_std(times), sim_time=mean_std([t for t in ends if t is not None]),
+                             stats=stats, not_run=[c for c in cs if c not in ran]))
+        # pcisph_splash first (density, divergence, max; accumulate before assign), then the rest.
+        terms = ("density", "divergence", "max")
+        rows.sort(key=lambda r: (r["variant"] is None, (terms.index(r["variant"][0]) if r["variant"] and r["variant"][0]
+                                                        in terms else 9, r["variant"][1] != "accumulate")
+                                 if r["variant"] else (9, 0), r["label"], r["particles"] or 0))
+        out.append({"scenario": scenario, "label": config_label((scenario, rest), varying),
+                    "dimension": p["dimension"], "rows": rows})
+    return out
+
+
+def survival_markdown(panels):
+    lines = ["# Ablation: which variants run to the end", "",
+             "Per scenario, variant (`error_term` × `pressure_update` of pcisph_splash, and any other solver of the "
+             "matrix) and particle count: the runs (n), the fraction that ran to the end, the mean (± std) "
+             "simulated time at which the others diverged, and the summary errors and splash fraction over every "
+             "run — a diverged run's up to its divergence, so a variant that dies early is compared on the part it "
+             "survived (mean ± std over the runs). Unstable variants (`divergence`, `assign`) are ablations: their "
+             "divergence is their result.", ""]
+    for p in panels:
+        lines += [f"## {md_escape(p['label'])} ({p['dimension']}D)", "",
+                  "| variant | particles | n | ran to the end | mean t of divergence (s) | simulated (s) | "
+                  + " | ".join(h for _, h in SURVIVAL_METRICS) + " |",
+                  "|---|---:|---:|---:|---:|---:|" + "---:|" * len(SURVIVAL_METRICS)]
+        for r in p["rows"]:
+            frac = f"{r['ended']}/{r['n']}" + (f" ({fmt(r['ended'] / r['n'], 2)})" if r["n"] else "")
+            lines.append(f"| {md_escape(r['label'])} | {r['particles']} | {r['n']} | {frac} | "
+                         f"{fmt_ms(*r['t_diverged'][:2], 3)} | {fmt_ms(*r['sim_time'][:2], 3)} | "
+                         + " | ".join(fmt_ms(*r["stats"][m][:2], 3) for m, _ in SURVIVAL_METRICS) + " |")
+        lines.append("")
+        missing = [c for r in p["rows"] for c in r["not_run"]]
+        if missing:
+            lines += ["Without a result (not counted): " + "; ".join(f"`{c.id}` ({c.status})" for c in missing), ""]
+    return "\n".join(lines)
+
+
+def survival_csv(panels):
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    head = ["scenario", "panel", "dimension", "variant", "solver", "error_term", "pressure_update", "particles", "n",
+            "ended", "ended_fraction", "t_diverged_mean", "t_diverged_std", "t_diverged", "sim_time_mean"]
+    for m, _ in SURVIVAL_METRICS:
+        head += [m + "_mean", m + "_std"]
+    w.writerow(head + ["cells"])
+    for p in panels:
+        for r in p["rows"]:
+            term, update = r["variant"] or ("", "")
+            row = [p["scenario"], p["label"], p["dimension"], r["label"], r["solver"], term, update, r["particles"],
+                   r["n"], r["ended"], csv_number(r["ended"] / r["n"]) if r["n"] else "",
+                   csv_number(r["t_diverged"][0]), csv_number(r["t_diverged"][1]),
+                   " ".join(repr(t) for t in r["times"]), csv_number(r["sim_time"][0])]
+            for m, _ in SURVIVAL_METRICS:
+                row += [csv_number(r["stats"][m][0]), csv_number(r["stats"][m][1])]
+            w.writerow(row + [" ".join(c.id for c in r["cells"])])
+    return out.getvalue()
+
+
 def section(rep):
     """The ablation figure and its numbers, from the folders that want it and have an error_term axis."""
     if not rep.wanted("ablation"):
@@ -181,3 +278,11 @@ def section(rep):
                "line per error term (and per other solver, dashed), one column per scenario (dimension); "
                "mean over seeds, error bars = std. Numbers: [ablation.md](ablation.md), "
                "[ablation.csv](ablation.csv).", ""]
+    survival = build_survival([c for f in sources for c in f.cells])
+    text = survival_markdown(survival)
+    rep.write("ablation_variants.md", text + "\n")
+    rep.write("ablation_variants.csv", survival_csv(survival))
+    rep.md += ["## Ablation: which variants run to the end", "",
+               "Files: [ablation_variants.md](ablation_variants.md), [ablation_variants.csv](ablation_variants.csv)."]
+    rep.md += ["#" + l if l.startswith("#") else l for l in text.split("\n")[1:]]
+    rep.md.append("")

@@ -3,15 +3,15 @@ import argparse
 import os
 import sys
 
-from . import ablation, context, snapshots, tables, validation
+from . import ablation, context, snapshots, solvers, stability, tables, validation, work_precision
 from .load import InputError, load_folders
 from .text import md_escape, write
 
 # The sections of report.md, in order. Each is a function of the Report: it appends its lines to
 # report.md (rep.md), writes its own files (rep.write, rep.path and rep.written) and notes what
 # it could not make (rep.skipped). A new section is a module with such a function, listed here.
-SECTIONS = (context.summary_section, tables.section, snapshots.section, ablation.section, validation.section,
-            context.failures_section)
+SECTIONS = (context.summary_section, tables.section, solvers.section, snapshots.section, ablation.section,
+            work_precision.section, stability.section, validation.section, context.failures_section)
 
 
 class Report:

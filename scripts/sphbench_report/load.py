@@ -9,8 +9,8 @@ INDEX_SCHEMA = "sphbench.matrix_index/1"
 INDEX_FILE = "matrix.json"
 
 # Report items a matrix can ask for (its "report" block).
-TABLES = ("table1", "table2")
-PLOTS = ("figure3", "figure4", "snapshots", "ablation")
+TABLES = ("table1", "table2", "solvers", "work_precision", "stability")
+PLOTS = ("figure3", "figure4", "snapshots", "ablation", "work_precision", "stability")
 
 # Parameters of pcisph_splash that make a variant rather than a configuration.
 VARIANT_PARAMETERS = ("error_term", "pressure_update")
@@ -139,9 +139,12 @@ def config_of(cell):
         if k in ("solver",) + REPEAT_PARAMETERS:
             continue
         if k.startswith("solver."):
-            if not k.startswith(prefix):
+            if k.startswith("solver.*."):  # applies to the cell's solver (the matrix leaves it out otherwise)
+                p = k[len("solver.*."):]
+            elif not k.startswith(prefix):
                 continue
-            p = k[len(prefix):]
+            else:
+                p = k[len(prefix):]
             if p in VARIANT_PARAMETERS:
                 continue
             k = "solver.*." + p

@@ -1,0 +1,217 @@
+"""The stability study: ok / diverged per solver variant and CFL number, and the largest stable CFL."""
+import csv
+import io
+import json
+
+from .study import divergence_time, ordered, scene_key, scene_labels, variant_key, variant_text
+from .style import grid, pyplot, save
+from .text import md_escape
+
+# The axis the study runs along.
+CFL_AXIS = "time.cfl"
+# The map's colours: every seed ok, some diverged, every seed diverged, none ran (failed, missing).
+COLOURS = {"ok": "#4daf4a", "mixed": "#ff9f1c", "diverged": "#d7301f", "none": "#bdbdbd"}
+
+
+def cfl_of(cell):
+    """The cell's CFL number: its matrix's time.cfl axis, else its result's time block."""
+    v = cell.parameters.get(CFL_AXIS)
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return float(v)
+    t = (((cell.result or {}).get("run") or {}).get("time") or {}).get("cfl")
+    return float(t) if isinstance(t, (int, float)) and not isinstance(t, bool) else None
+
+
+def state_of(cells):
+    """'ok', 'diverged', 'mixed' or 'none' of the seeds of one map cell (a run that failed or is
+    missing says nothing about stability)."""
+    ran = [c for c in cells if c.status in ("ok", "diverged")]
+    if not ran:
+        return "none"
+    ok = sum(c.status == "ok" for c in ran)
+    return "ok" if ok == len(ran) else "diverged" if ok == 0 else "mixed"
+
+
+def build_stability(cells):
+    """Scenes [{key, label, cfls, rows: [{label, solver, cells: {cfl: [cells]}, states: {cfl:
+    state}, largest_stable}]}], rows in the results' order (the registry's)."""
+    scenes = {}
+    for c in cells:
+        if cfl_of(c) is not None:
+            scenes.setdefault(scene_key(c, drop=(CFL_AXIS,)), []).append(c)
+    labels = scene_labels(list(scenes))
+    out = []
+    for key in ordered(scenes):
+        cs = scenes[key]
+        cfls = sorted({cfl_of(c) for c in cs})
+        rows = {}
+        for c in cs:
+            rows.setdefault(variant_key(c), []).append(c)
+        built = []
+        for v in ordered(rows):
+            by_cfl = {}
+            for c in sorted(rows[v], key=lambda c: c.order):
+                by_cfl.setdefault(cfl_of(c), []).append(c)
+            states = {x: state_of(by_cfl.get(x, [])) for x in cfls}
+            built.append({"label": variant_text(v), "solver": v[0], "cells": by_cfl, "states": states,
+                          "largest_stable": largest_stable(cfls, states)})
+        out.append({"key": key, "label": labels[key], "cfls": cfls, "rows": built})
+    return out
+
+
+def largest_stable(cfls, states):
+    """The largest CFL number at which every seed ran to the end, as did every seed at every
+    smaller one; None when the smallest already failed. A CFL without runs (failed, missing)
+    ends the run of stable numbers too: nothing is known there."""
+    best = None
+    for x in cfls:
+        if states[x] != "ok":
+            break
+        best = x
+    return best
+
+
+def annotation(cells):
+    """The map cell's text: the earliest time of divergence, and how many seeds diverged."""
+    ts = sorted(t for t in (divergence_time(c) for c in cells) if t is not None)
+    ran = [c for c in cells if c.status in ("ok", "diverged")]
+    if not ts:
+        return "" if ran else "–"
+    text = f"{ts[0]:.2g}s"
+    if len(ts) < len(ran) or len(ran) > 1:
+        text += f"\n{len(ts)}/{len(ran)}"
+    return text
+
+
+def plot_stability(scenes, path):
+    plt = pyplot()
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+    order = ("ok", "mixed", "diverged", "none")
+    cmap = ListedColormap([COLOURS[s] for s in order])
+    rows, cols = grid(max(len(scenes), 1))
+    height = max((len(sc["rows"]) for sc in scenes), default=1)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.6 * cols, (0.45 * height + 1.6) * rows + 0.6), squeeze=False)
+    for k, ax in enumerate(axes.flat):
+        if k >= len(scenes):
+            ax.set_visible(False)
+            continue
+        sc = scenes[k]
+        grid_values = [[order.index(r["states"][x]) for x in sc["cfls"]] for r in sc["rows"]]
+        ax.imshow(grid_values, cmap=cmap, vmin=-0.5, vmax=len(order) - 0.5, aspect="auto")
+        for i, r in enumerate(sc["rows"]):
+            for j, x in enumerate(sc["cfls"]):
+                text = annotation(r["cells"].get(x, []))
+                if text:
+                    ax.text(j, i, text, ha="center", va="center", fontsize=6.5)
+        ax.set_xticks(range(len(sc["cfls"])))
+        ax.set_xticklabels([f"{x:g}" for x in sc["cfls"]], fontsize=8)
+        ax.set_yticks(range(len(sc["rows"])))
+        ax.set_yticklabels([r["label"] for r in sc["rows"]], fontsize=8)
+        ax.set_xlabel("CFL number", fontsize=8)
+        ax.set_title(sc["label"], fontsize=9)
+    if not scenes:
+        axes[0][0].text(0.5, 0.5, "no results", ha="center", va="center")
+    fig.suptitle("Stability: ok / diverged per solver and CFL number (text: earliest time of divergence, "
+                 "seeds diverged / seeds)", fontsize=10)
+    names = {"ok": "every seed ok", "mixed": "some seeds diverged", "diverged": "every seed diverged",
+             "none": "no run (failed or missing)"}
+    below_legend_patches(fig, [Patch(color=COLOURS[s]) for s in order], [names[s] for s in order])
+    save(fig, path)
+
+
+def below_legend_patches(fig, handles, labels):
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.94))
+
+
+def stability_markdown(scenes):
+    lines = ["# Stability", "",
+             "Per scene: each solver over the CFL numbers of the `time.cfl` axis. Map cell: ok (every seed ran to "
+             "the end), diverged (with the earliest time of divergence), or k/n seeds diverged; – no run (failed "
+             "or missing). The largest stable CFL number is the largest at which every seed ran to the end, as "
+             "did every seed at every smaller one (< the smallest: it diverged there already).", ""]
+    if not scenes:
+        return "\n".join(lines + ["No results with a CFL number.", ""])
+    all_rows = []
+    for sc in scenes:
+        for r in sc["rows"]:
+            if r["label"] not in all_rows:
+                all_rows.append(r["label"])
+    lines += ["## Largest stable CFL number", "",
+              "| solver | " + " | ".join(md_escape(sc["label"]) for sc in scenes) + " |",
+              "|---|" + "---:|" * len(scenes)]
+    for label in all_rows:
+        vals = []
+        for sc in scenes:
+            r = next((r for r in sc["rows"] if r["label"] == label), None)
+            if r is None:
+                vals.append("–")
+            elif r["largest_stable"] is None:
+                vals.append(f"< {sc['cfls'][0]:g}")
+            else:
+                vals.append(f"{r['largest_stable']:g}" + (" (all)" if r["largest_stable"] == sc["cfls"][-1] else ""))
+        lines.append(f"| {md_escape(label)} | " + " | ".join(vals) + " |")
+    lines.append("")
+    for sc in scenes:
+        lines += [f"## {md_escape(sc['label'])}", "",
+                  "| solver | " + " | ".join(f"{x:g}" for x in sc["cfls"]) + " |",
+                  "|---|" + "---|" * len(sc["cfls"])]
+        reasons = []
+        for r in sc["rows"]:
+            vals = []
+            for x in sc["cfls"]:
+                cs = r["cells"].get(x, [])
+                st = r["states"][x]
+                text = {"ok": "ok", "none": "–"}.get(st) or annotation(cs).replace("\n", ", ")
+                vals.append(text)
+                for c in cs:
+                    if c.status != "ok":
+                        t = divergence_time(c)
+                        reasons.append(f"`{c.id}`: {c.status}" + ("" if t is None else f" at t = {t:.4g} s")
+                                       + (f": {md_escape(c.reason)}" if c.reason else ""))
+            lines.append(f"| {md_escape(r['label'])} | " + " | ".join(vals) + " |")
+        lines.append("")
+        if reasons:
+            lines += ["Runs that did not reach the end:", ""] + [f"- {x}" for x in reasons] + [""]
+    return "\n".join(lines)
+
+
+def stability_csv(scenes):
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["scenario", "scene", "solver", "row", "cfl", "state", "n", "diverged", "t_diverged", "largest_stable",
+                "cells", "reasons"])
+    for sc in scenes:
+        for r in sc["rows"]:
+            for x in sc["cfls"]:
+                cs = r["cells"].get(x, [])
+                ts = [divergence_time(c) for c in cs if c.status == "diverged"]
+                w.writerow([sc["key"][0], sc["label"], r["solver"], r["label"], x, r["states"][x], len(cs), len(ts),
+                            " ".join(repr(t) for t in ts if t is not None),
+                            "" if r["largest_stable"] is None else r["largest_stable"], " ".join(c.id for c in cs),
+                            json.dumps([c.reason for c in cs if c.status != "ok"])])
+    return out.getvalue()
+
+
+def section(rep):
+    """stability.png, .md and .csv, from the folders whose report block names stability."""
+    folders = [f for f in rep.folders if f.report is not None and "stability" in f.report]
+    if not folders:
+        return
+    scenes = build_stability([c for f in folders for c in f.cells])
+    if not scenes:
+        rep.skipped.append("stability: no cell with a CFL number")
+        return
+    plot_stability(scenes, rep.path("stability.png"))
+    rep.written.append("stability.png")
+    text = stability_markdown(scenes)
+    rep.write("stability.md", text + "\n")
+    rep.write("stability.csv", stability_csv(scenes))
+    rep.md += ["## Stability", "", "![stability](stability.png)", "",
+               "Which solver runs to the end at which CFL number (time.dt_max raised so that the CFL number binds), "
+               "per scene, over the seeds; the largest stable CFL number per solver and scene. Numbers: "
+               "[stability.md](stability.md), [stability.csv](stability.csv).", ""]
+    body = text.split("\n")
+    rep.md += ["#" + l if l.startswith("#") else l for l in body[2:]]
+    rep.md.append("")
