@@ -14,10 +14,15 @@ namespace sph {
 
 namespace {
 
-// Bytes of the program itself before any particle exists (code, libraries, the OpenMP threads'
-// stacks as touched, the JSON documents): measured peak RSS of a 400-particle 2D run, 9.8 MB,
-// rounded up (docs/cluster.md).
-constexpr double fixed_bytes = 16.0 * 1024 * 1024;
+// Bytes of the program itself (code, libraries, the OpenMP threads' stacks as touched, the JSON
+// documents): the measured peak RSS of a whole 1,632-particle 2D run is 5.9 MB; rounded up.
+constexpr double fixed_bytes = 8.0 * 1024 * 1024;
+// The allocator's share beyond the arrays themselves (glibc's per-thread arenas keep what the
+// threads' query buffers freed, vectors grow past their size): the arrays above plus the fixed
+// part came to 0.99 of the measured peak RSS at the least (IISPH, 3D dam break) and 1.24 at the
+// most, over thirteen runs of 6e4 to 1.6e6 fluid particles and four solvers (docs/cluster.md);
+// with this factor the estimate is 1.09 to 1.35 times the measured peak.
+constexpr double allocator_factor = 1.1;
 
 template <int D>
 MemoryEstimate estimate_dim(const Scenario& sc) {
@@ -50,7 +55,7 @@ MemoryEstimate estimate_dim(const Scenario& sc) {
   cells = std::min(cells, 4 * n + 4096);
   e.grid = 2 * I * cells;
   e.fixed = fixed_bytes;
-  e.bytes = e.fixed + e.per_fluid * n + e.per_boundary * nb + e.grid;
+  e.bytes = e.fixed + allocator_factor * (e.per_fluid * n + e.per_boundary * nb + e.grid);
   return e;
 }
 

@@ -18,8 +18,8 @@
 //   grid cells     cell starts and the counting sort's fill, per cell of the fluid's grid
 //                  (at most the container's cells of size h, at most 4 n + 4096)
 // per boundary particle x, volume, psi, sorted slot, and the boundary grid's query buffer; plus
-// a fixed part (program, libraries, threads). Calibrated against measured peak RSS
-// (docs/cluster.md gives the figures and the error).
+// a fixed part (program, libraries, threads); the arrays' sum times an allocator factor of 1.1.
+// Calibrated against measured peak RSS (docs/cluster.md gives the figures and the error).
 #include <limits>
 #include <string>
 

@@ -232,28 +232,31 @@ ParticleCounts count_particles(const Scenario& sc) {
     const Vec<D> start = lattice_start<D>(box, n, dx);
     long long all = 1;
     for (int d = 0; d < D; ++d) all *= n[d];
-    // Obstacle k blocks the points whose index lies in [lo[k][d], hi[k][d]) on every axis d:
-    // along one axis the coordinate only grows with the index, so the points within the
-    // clearance of the obstacle's slab form one interval (Box::outside_by is a max norm).
+    // Obstacle k blocks the points whose index lies in [lo[k][d], hi[k][d]) on every axis d
+    // (Box::outside_by is a max norm). Along one axis the coordinate only grows with the index,
+    // so each bound is the first index past a threshold: a binary search on the same floats.
+    auto coordinate = [&](int d, long long j) {
+      Idx k = Idx::Zero();
+      k[d] = j;
+      return lattice_point<D>(start, k, dx)[d];
+    };
+    auto first_index = [&](int d, auto&& past) {  // the first j in [0, n[d]] with past(x_j)
+      long long a = 0, b = n[d];
+      while (a < b) {
+        const long long mid = a + (b - a) / 2;
+        if (past(coordinate(d, mid))) b = mid;
+        else a = mid + 1;
+      }
+      return a;
+    };
     std::vector<Idx> lo, hi;
     for (auto& o : obstacles) {
       Idx a = Idx::Zero(), b = Idx::Zero();
       bool empty = false;
       for (int d = 0; d < D && !empty; ++d) {
-        long long first = -1, last = -1;
-        for (long long j = 0; j < n[d]; ++j) {
-          Idx k = Idx::Zero();
-          k[d] = j;
-          const Real x = lattice_point<D>(start, k, dx)[d];
-          if (o.min[d] - x < clearance && x - o.max[d] < clearance) {
-            if (first < 0) first = j;
-            last = j;
-          } else if (first >= 0) {
-            break;
-          }
-        }
-        empty = first < 0;
-        a[d] = first, b[d] = last + 1;
+        a[d] = first_index(d, [&](Real x) { return o.min[d] - x < clearance; });
+        b[d] = first_index(d, [&](Real x) { return !(x - o.max[d] < clearance); });
+        empty = a[d] >= b[d];
       }
       if (!empty) lo.push_back(a), hi.push_back(b);
     }

@@ -15,7 +15,8 @@ folder) and stops it whatever happens. It checks that
 Skipped, saying why, where the Slurm packages are not installed (scripts/setup.sh installs
 slurmctld slurmd slurm-client munge) or not run as root (slurmd starts jobs as their user).
 SPHBENCH_SLURM_MATRIX and SPHBENCH_SLURM_TASKS replace the first test's matrix (default
-scenarios/matrices/smoke.json) and task count (3), e.g. for ablation_quick.json in 4 tasks by hand.
+scenarios/matrices/smoke.json) and task count (3), e.g. for ablation_quick.json in 4 tasks by hand;
+SPHBENCH_SLURM_DEADLINE (s, default 240) the deadline; SPHBENCH_SLURM_KEEP=DIR keeps the folders.
 CTest runs this as /usr/bin/python3 tests/test_slurm.py with SPHBENCH and SPHBENCH_SOURCE_DIR set."""
 import ctypes
 import json
@@ -259,6 +260,8 @@ class SlurmTest(unittest.TestCase):
         try:
             cls.cluster.stop()
         finally:
+            if os.environ.get("SPHBENCH_SLURM_KEEP"):  # the results, scripts and logs, for a look by hand
+                shutil.copytree(cls.tmp, os.environ["SPHBENCH_SLURM_KEEP"], dirs_exist_ok=True)
             shutil.rmtree(cls.tmp, ignore_errors=True)
         print(f"\nslurm tests: {time.monotonic() - cls.t0:.1f} s with the cluster's start and stop", file=sys.stderr)
 
