@@ -10,8 +10,8 @@
 #
 #   --tasks N            array tasks (at most the matrix's cell count); task I runs the cells
 #                        whose index % N == I - 1
-#   --out-dir DIR        results (default results/matrix/<matrix file name>); the batch scripts
-#                        and the Slurm logs go to DIR/slurm/
+#   --out-dir DIR        results (default results/matrix/<matrix file name>); the batch scripts,
+#                        the copy of the matrix they run and the Slurm logs go to DIR/slurm/
 #   --cpus-per-task C    CPUs per task (default 1): the OpenMP threads of cells without a
 #                        threads axis (SLURM_CPUS_PER_TASK); the final job gets the same, so that
 #                        it resolves the same cell ids
@@ -83,6 +83,22 @@ fi
 slurm_dir="$out_dir/slurm"
 mkdir -p "$slurm_dir/logs" || die "--out-dir: cannot create $slurm_dir"
 commit="$(git -C "$repo" rev-parse --short HEAD 2>/dev/null || echo unknown)"
+# The tasks read a copy of the matrix taken now, its scenario paths made absolute: a task that
+# starts hours later must expand the same cells as the others, whatever happens to the file.
+# (The scenario files themselves are read when each task starts: leave them alone meanwhile.)
+original="$matrix"
+matrix="$slurm_dir/matrix.json"
+"${SPHBENCH_PYTHON:-/usr/bin/python3}" - "$original" "$matrix" <<'PY' || die "$original: cannot copy the matrix to $matrix"
+import json, os, sys
+src, dst = sys.argv[1], sys.argv[2]
+with open(src) as f:
+    doc = json.load(f)
+base = os.path.dirname(src)
+doc["scenarios"] = [os.path.normpath(p if os.path.isabs(p) else os.path.join(base, p)) for p in doc["scenarios"]]
+with open(dst + ".tmp", "w") as f:
+    json.dump(doc, f, indent=1)
+os.replace(dst + ".tmp", dst)
+PY
 name="sph-$(basename "$matrix" .json)"
 q() { printf '%q' "$1"; }
 
@@ -96,7 +112,8 @@ q() { printf '%q' "$1"; }
   [ "$user_mem" -eq 1 ] || echo "#SBATCH --mem=${mem_mb}M"
   echo "#SBATCH --output=$slurm_dir/logs/array-%A_%a.out"
   echo "# Written by scripts/slurm_submit.sh on $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $commit: one task of"
-  echo "# $(q "$matrix") ($cells cells in $tasks shards). Memory: the largest cell's estimate, $peak bytes."
+  echo "# $(q "$original") ($cells cells in $tasks shards), as copied to $(q "$matrix")."
+  echo "# Memory: the largest cell's estimate, $peak bytes."
   echo "set -euo pipefail"
   echo 'export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-passive}"'
   echo 'shard=slurm'

@@ -280,7 +280,7 @@ class SlurmTest(unittest.TestCase):
         m = re.search(r"^array job (\d+) \((\d+) tasks\), final job (\d+)$", p.stdout, re.M)
         self.assertTrue(m, p.stdout + p.stderr)
         self.assertIn("follow: squeue -j", p.stdout)
-        for script in ("array.sh", "final.sh"):  # the scripts it submitted lie beside the results
+        for script in ("array.sh", "final.sh", "matrix.json"):  # what it submitted lies beside the results
             self.assertTrue(os.path.isfile(os.path.join(out, "slurm", script)))
         return m.group(1), int(m.group(2)), m.group(3)
 
