@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs the main job: installs what is missing (scripts/setup.sh), builds the release build, runs
 # the paper's matrices with `sphbench matrix` and writes the report (scripts/report.py).
-#   scripts/run.sh                         the paper matrices, the quick ablation and report.md
-#                                          (about 10 min on 2 quiet cores, with the build)
+#   scripts/run.sh                         the paper matrices, the quick ablation, the five-solver
+#                                          comparison, the quick work-precision and stability
+#                                          studies and report.md (RUNTIME_PLACEHOLDER)
 #   scripts/run.sh SCENARIO [options...]   one scenario with `sphbench run` (result validated)
 #   SPHBENCH_BUILD_DIR  build folder (default build/release)
 #   SPHBENCH_RESULTS    results folder of the matrices (default results/matrix)
@@ -54,7 +55,14 @@ fi
 "$sphbench" matrix scenarios/matrices/paper_figures.json --out-dir "$results/paper_figures" --resume
 # The ablation plot: the quick matrix (ablation_error_term.json is the long one, by hand).
 "$sphbench" matrix scenarios/matrices/ablation_quick.json --out-dir "$results/ablation_quick" --resume
-folders=("$results/paper_tables" "$results/paper_figures" "$results/ablation_quick")
+# The studies (docs/studies.md): every solver side by side on the paper's scene and the peer's dam
+# break, and the quick work-precision and stability matrices (work_precision.json and
+# stability.json are the long ones, by hand or on a cluster).
+"$sphbench" matrix scenarios/matrices/solvers.json --out-dir "$results/solvers" --resume
+"$sphbench" matrix scenarios/matrices/work_precision_quick.json --out-dir "$results/work_precision_quick" --resume
+"$sphbench" matrix scenarios/matrices/stability_quick.json --out-dir "$results/stability_quick" --resume
+folders=("$results/paper_tables" "$results/paper_figures" "$results/ablation_quick" "$results/solvers"
+         "$results/work_precision_quick" "$results/stability_quick")
 for v in validation validation_hydrostatic; do
   if [ "${SPHBENCH_VALIDATION:-0}" = 1 ]; then
     "$sphbench" matrix "scenarios/matrices/$v.json" --out-dir "$results/$v" --resume

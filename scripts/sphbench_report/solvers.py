@@ -62,6 +62,17 @@ def run_stat(column, metric):
     return stats([c.summary(metric) for c in column["shown"]])
 
 
+# Counts, shown whole (fmt's 4 digits would round 23,335 steps to 23340).
+COUNT_METRICS = ("steps", "max_iterations_hit")
+
+
+def fmt_run(metric, st):
+    m, s, _ = st
+    if metric in COUNT_METRICS and m is not None and s in (None, 0.0) and float(m).is_integer():
+        return f"{int(m):,}"
+    return fmt_ms(m, s)
+
+
 def column_status(column):
     """'ok', or how many runs did not finish, each with its time and reason."""
     cells = column["cells"]
@@ -107,7 +118,7 @@ def solvers_markdown(scenes):
                   "| solver | status | " + " | ".join(h for _, h in RUN_METRICS) + " |",
                   "|---|---|" + "---:|" * len(RUN_METRICS)]
         for col, head in zip(sc["columns"], heads):
-            vals = [fmt_ms(*run_stat(col, m)[:2]) for m, _ in RUN_METRICS]
+            vals = [fmt_run(m, run_stat(col, m)) for m, _ in RUN_METRICS]
             lines.append(f"| {head} | {md_escape(column_status(col))} | " + " | ".join(vals) + " |")
         lines.append("")
     return "\n".join(lines)

@@ -4,7 +4,7 @@ import io
 
 from .study import (divergence_time, evaluations_per_sim_second, ordered, scene_key, scene_labels, stats,
                     status_text, swept_solver_parameters, variant_key, variant_text, wall_per_sim_second)
-from .style import LINE_STYLES, MARKERS, SOLVER_COLOURS, below_legend, pyplot, save
+from .style import LINE_STYLES, below_legend, pyplot, save
 from .text import csv_number, fmt, fmt_ms, md_escape
 
 # The solver parameters that a curve runs along (a tolerance, or WCSPH's speed of sound): the
@@ -62,22 +62,31 @@ def build_work_precision(cells):
     return out
 
 
+# 20 colours (matplotlib's tab20, dark and light of ten hues) for up to 20 curves; a marker per solver.
+CURVE_COLOURS = [f"tab:{c}" for c in ("blue", "orange", "green", "red", "purple", "brown", "pink", "gray", "olive",
+                                      "cyan")]
+SOLVER_MARKERS = ("o", "s", "^", "D", "v", "P", "*", "h")
+
+
 def styles(scenes):
-    """{curve label: (colour, line style, marker)}: a colour per solver, a line style and marker
-    per variant of it, in the order of the results."""
-    solvers, variants = [], {}
+    """{curve label: (colour, line style, marker)}: a colour per curve (in the order of the
+    results, tab20 beyond ten), a marker per solver, a line style per variant of a solver."""
+    solvers, curves = [], []
     for sc in scenes:
         for cv in sc["curves"]:
             if cv["solver"] not in solvers:
                 solvers.append(cv["solver"])
-            vs = variants.setdefault(cv["solver"], [])
-            if cv["label"] not in vs:
-                vs.append(cv["label"])
-    out = {}
-    for k, s in enumerate(solvers):
-        for j, label in enumerate(variants[s]):
-            out[label] = (SOLVER_COLOURS[k % len(SOLVER_COLOURS)], LINE_STYLES[j % len(LINE_STYLES)],
-                          MARKERS[(j // len(LINE_STYLES)) % len(MARKERS)])
+            if (cv["solver"], cv["label"]) not in curves:
+                curves.append((cv["solver"], cv["label"]))
+    palette = CURVE_COLOURS if len(curves) <= len(CURVE_COLOURS) else [f"tab20:{k}" for k in range(20)]
+    out, per_solver = {}, {}
+    for k, (solver, label) in enumerate(curves):
+        j = per_solver.get(solver, 0)
+        per_solver[solver] = j + 1
+        colour = palette[k % len(palette)]
+        if colour.startswith("tab20:"):
+            colour = pyplot().get_cmap("tab20")(int(colour[6:]))
+        out[label] = (colour, LINE_STYLES[j % len(LINE_STYLES)], SOLVER_MARKERS[solvers.index(solver) % len(SOLVER_MARKERS)])
     return out
 
 
