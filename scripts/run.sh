@@ -3,7 +3,8 @@
 # the paper's matrices with `sphbench matrix` and writes the report (scripts/report.py).
 #   scripts/run.sh                         the paper matrices, the quick ablation, the five-solver
 #                                          comparison, the quick work-precision and stability
-#                                          studies and report.md (RUNTIME_PLACEHOLDER)
+#                                          studies and report.md (828 s on a fresh clone, 2
+#                                          shared cores, with the build: docs/studies.md)
 #   scripts/run.sh SCENARIO [options...]   one scenario with `sphbench run` (result validated)
 #   SPHBENCH_BUILD_DIR  build folder (default build/release)
 #   SPHBENCH_RESULTS    results folder of the matrices (default results/matrix)

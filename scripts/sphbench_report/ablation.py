@@ -228,7 +228,8 @@ def survival_markdown(panels):
                   "|---|---:|---:|---:|---:|---:|" + "---:|" * len(SURVIVAL_METRICS)]
         for r in p["rows"]:
             frac = f"{r['ended']}/{r['n']}" + (f" ({fmt(r['ended'] / r['n'], 2)})" if r["n"] else "")
-            lines.append(f"| {md_escape(r['label'])} | {r['particles']} | {r['n']} | {frac} | "
+            particles = "–" if r["particles"] is None else r["particles"]
+            lines.append(f"| {md_escape(r['label'])} | {particles} | {r['n']} | {frac} | "
                          f"{fmt_ms(*r['t_diverged'][:2], 3)} | {fmt_ms(*r['sim_time'][:2], 3)} | "
                          + " | ".join(fmt_ms(*r["stats"][m][:2], 3) for m, _ in SURVIVAL_METRICS) + " |")
         lines.append("")
