@@ -11,6 +11,7 @@ import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report_fixture as fx  # noqa: E402
+import report_study_fixture as sfx  # noqa: E402
 from report_fixture import load, read_csv  # noqa: E402
 
 
@@ -21,8 +22,9 @@ def tearDownModule():
 class AblationVariantsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.folder = fx.folder("ablation2")
-        cls.proc, cls.out = fx.report_of("ablation2")
+        fx.folder("ablation2")
+        cls.folder, _ = sfx.diverged_copy("ablation2")
+        cls.proc, cls.out = sfx.report_of_copy("ablation2")
         cls.rows = read_csv(os.path.join(cls.out, "ablation_variants.csv"))
         cls.variants = {}
         for e in load(os.path.join(cls.folder, "matrix.json"))["cells"]:
@@ -55,7 +57,7 @@ class AblationVariantsTest(unittest.TestCase):
                 m = statistics.fmean(r["summary"][metric] for r in results)
                 self.assertTrue(math.isclose(float(row[metric + "_mean"]), m, rel_tol=1e-12, abs_tol=1e-300),
                                 (term, update, metric))
-        self.assertTrue(some_diverged, "the fixture has a variant that diverges")
+        self.assertTrue(some_diverged, "the fixture has a variant that diverges (at least the synthetic one)")
 
     def test_in_report(self):
         with open(os.path.join(self.out, "report.md"), encoding="utf-8") as f:

@@ -10,6 +10,7 @@ import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report_fixture as fx  # noqa: E402
+import report_study_fixture as sfx  # noqa: E402
 from report_fixture import load, read_csv  # noqa: E402
 
 
@@ -27,8 +28,9 @@ def registry_order():
 class SolversTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.folder = fx.folder("five")
-        cls.proc, cls.out = fx.report_of("five")
+        fx.folder("five")
+        cls.folder, cls.synthetic = sfx.diverged_copy("five")
+        cls.proc, cls.out = sfx.report_of_copy("five")
         cls.index = load(os.path.join(cls.folder, "matrix.json"))
         cls.results = {e["solver"]: load(os.path.join(cls.folder, e["file"])) for e in cls.index["cells"]}
 
@@ -67,7 +69,7 @@ class SolversTest(unittest.TestCase):
 
     def test_diverged_runs_with_time_and_reason(self):
         diverged = {s: r for s, r in self.results.items() if r["status"] == "diverged"}
-        self.assertTrue(diverged, "the fixture has a diverged solver (PCISPH at CFL 1.0)")
+        self.assertTrue(diverged)  # at least the synthetic one (report_study_fixture.py)
         with open(os.path.join(self.out, "solvers.md"), encoding="utf-8") as f:
             lines = f.read().splitlines()
         run_rows = {l.split("|")[1].strip(): l for l in lines if re.match(r"\| [a-z_0-9]+( †)? \| (ok|diverged)", l)}

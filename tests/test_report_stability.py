@@ -8,6 +8,7 @@ import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report_fixture as fx  # noqa: E402
+import report_study_fixture as sfx  # noqa: E402
 from report_fixture import load, read_csv  # noqa: E402
 from sphbench_report.stability import largest_stable  # noqa: E402
 
@@ -34,8 +35,9 @@ class StabilityRuleTest(unittest.TestCase):
 class StabilityTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.folder = fx.folder("studies")
-        cls.proc, cls.out = fx.report_of("studies")
+        fx.folder("studies")
+        cls.folder, _ = sfx.diverged_copy("studies")
+        cls.proc, cls.out = sfx.report_of_copy("studies")
         cls.rows = read_csv(os.path.join(cls.out, "stability.csv"))
         index = load(os.path.join(cls.folder, "matrix.json"))
         cls.cells = {}
@@ -71,7 +73,7 @@ class StabilityTest(unittest.TestCase):
                 times = sorted(r["failed_at"] for r in by_cfl[x] if r["status"] == "diverged")
                 self.assertEqual(sorted(float(t) for t in row["t_diverged"].split()), times)
                 self.assertEqual(row["largest_stable"], "" if best is None else str(best))
-        self.assertTrue(seen_ok and seen_diverged, "the fixture has both ok and diverged cells")
+        self.assertTrue(seen_ok and seen_diverged, "the fixture has both ok and diverged cells (one synthetic)")
 
     def test_reasons_listed(self):
         with open(os.path.join(self.out, "stability.md"), encoding="utf-8") as f:
