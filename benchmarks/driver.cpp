@@ -30,6 +30,7 @@ struct StepRow {
   bool max_hit = false;
   double divergence_fraction = -1;
   int divergence_iterations = -1;  // dfsph's divergence solve (<0: none)
+  int rejections = 0, rejected_iterations = 0;  // step rejection: failed solves of this step
   double divergence_error = 0;
   bool divergence_max_hit = false;
   PhaseSeconds seconds;
@@ -55,6 +56,8 @@ class Recorder final : public StepObserver<D> {
     row.max_hit = r.pressure.max_iterations_hit;
     row.divergence_fraction = r.pressure.divergence_fraction;
     row.divergence_iterations = r.pressure.divergence_iterations;
+    row.rejections = r.pressure.rejections;
+    row.rejected_iterations = r.pressure.rejected_iterations;
     row.divergence_error = r.pressure.divergence_error;
     row.divergence_max_hit = r.pressure.divergence_max_iterations_hit;
     row.seconds = r.seconds;
@@ -79,7 +82,7 @@ double safe_div(double a, double b) { return b > 0 ? a / b : 0.0; }
 Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
   PhaseSeconds total;
   double de_avg = 0, de_max = 0, de_abs = 0, de_signed = 0, de_peak = 0, splash_max = 0, it_sum = 0, err_sum = 0;
-  int it_max = 0, hits = 0, div_steps = 0, div_hits = 0;
+  int it_max = 0, hits = 0, div_steps = 0, div_hits = 0, rejections = 0, rejected_iterations = 0;
   double div_sum = 0;
   size_t measured = 0;
   for (auto& r : rows) {
@@ -88,6 +91,8 @@ Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
     err_sum += r.solver_error;
     it_max = std::max(it_max, r.iterations);
     hits += r.max_hit ? 1 : 0;
+    rejections += r.rejections;
+    rejected_iterations += r.rejected_iterations;
     if (r.divergence_iterations >= 0) {
       ++div_steps;
       div_sum += r.divergence_iterations;
@@ -122,6 +127,8 @@ Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
   s["iterations_max"] = it_max;
   s["max_iterations_hit"] = hits;
   s["solver_error_avg"] = safe_div(err_sum, steps);
+  s["rejected_solves"] = rejections;
+  s["rejected_iterations"] = rejected_iterations;
   if (div_steps > 0) {  // a solver with a divergence solve (dfsph)
     s["divergence_iterations_avg"] = safe_div(div_sum, div_steps);
     s["divergence_max_iterations_hit"] = div_hits;
@@ -179,6 +186,7 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
                         "potential_energy", "v_max", "step_wall_s"};
   for (auto k : keys) s[k] = Json::array();
   s["probe_pressure"] = Json::array();
+  s["rejections"] = Json::array();
   bool has_div = false, has_front = false;
   bool has_div_solve = false;
   for (auto* r : m) has_div |= r->divergence_fraction >= 0;
@@ -203,6 +211,7 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
     s["v_max"].push_back(r.m.v_max);
     s["step_wall_s"].push_back(r.seconds.solver());
     s["probe_pressure"].push_back(r.m.probe_pressure);
+    s["rejections"].push_back(r.rejections);
     if (has_div) s["divergence_fraction"].push_back(r.divergence_fraction);
     if (has_div_solve) s["divergence_iterations"].push_back(r.divergence_iterations), s["divergence_error"].push_back(r.divergence_error);
     if (has_front) s["front_x"].push_back(r.m.front_x), s["column_height"].push_back(r.m.column_height);
@@ -220,6 +229,8 @@ TimeStepRule time_rule(const Scenario& sc) {
   rule.dt_fixed = Real(sc.fixed_dt.value_or(0));
   rule.cfl = Real(sc.cfl);
   rule.dt_max = Real(sc.dt_max);
+  rule.max_rejections = sc.max_rejections;
+  rule.reject_compression = sc.reject_compression;
   return rule;
 }
 
@@ -252,7 +263,8 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   r["jitter"] = sc.jitter;
   r["physics"] = {{"rest_density", sc.rest_density}, {"gravity", sc.gravity}, {"viscosity", sc.viscosity},
                   {"kernel", kernel_name(sc.kernel)}};
-  Json t = {{"end", sc.t_end}, {"cfl", sc.cfl}, {"dt_max", sc.dt_max}};
+  Json t = {{"end", sc.t_end}, {"cfl", sc.cfl}, {"dt_max", sc.dt_max}, {"max_rejections", sc.max_rejections},
+            {"reject_compression", sc.reject_compression}};
   t["dt"] = sc.fixed_dt ? Json(*sc.fixed_dt) : Json("cfl");
   r["time"] = t;
   r["measure"] = {{"samples", sc.samples}, {"every", sc.every}, {"probes", sc.probes}, {"snapshots", sc.snapshots}};

@@ -224,6 +224,8 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
   }
   s.cfl = t.number_or("cfl", s.cfl, 0.0, 1.0, true);
   s.dt_max = t.number_or("dt_max", s.dt_max, 0.0, s.t_end, true);
+  s.max_rejections = int(t.integer_or("max_rejections", s.max_rejections, 0, 50));
+  s.reject_compression = t.number_or("reject_compression", s.reject_compression, 0.0, 1.0, true);
 
   if (r.has("solver")) {
     const Json& b = r.raw("solver");

@@ -90,6 +90,7 @@ class Iisph final : public Solver<D> {
     report.iterations = o.iterations;
     report.solver_error = o.error;
     report.max_iterations_hit = o.max_iterations_hit;
+    report.compression_max = o.last.max;
   }
 
  private:

@@ -34,6 +34,7 @@ Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
     const Real small = Real(1e-6);
     dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
     dt = std::min(dt, dt_bound(s, vmax, rule));
+    dt = Real(std::min(double(dt), m_dt_cap));
   }
   // The step to the next stop, in double: the state lands on it exactly (step()).
   return step_reaches_stop(s.t, dt, rule.t_stop) ? Real(rule.t_stop - s.t) : dt;
@@ -73,7 +74,25 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   r.dt = choose_dt(s, rule);
   r.seconds.non_pressure += since(t0);
 
-  solve_pressure(s, r.dt, r.pressure);
+  // Step rejection (adaptive steps only): a failed solve is repeated at half the step from the
+  // pressure it started with; the neighbour lists, density and non-pressure forces do not
+  // depend on dt. The last try is kept whatever it gives.
+  const bool may_reject = !rule.fixed && rule.max_rejections > 0;
+  if (may_reject) m_p_saved.assign(s.fluid.p.begin(), s.fluid.p.end());
+  int rejections = 0, rejected_iterations = 0;
+  while (true) {
+    r.pressure = PressureReport{};
+    solve_pressure(s, r.dt, r.pressure);
+    const bool failed = r.pressure.max_iterations_hit || r.pressure.compression_max > rule.reject_compression;
+    if (!may_reject || !failed || rejections >= rule.max_rejections) break;
+    ++rejections;
+    rejected_iterations += r.pressure.iterations;
+    std::copy(m_p_saved.begin(), m_p_saved.end(), s.fluid.p.begin());
+    r.dt = Real(0.5) * r.dt;
+  }
+  r.pressure.rejections = rejections;
+  r.pressure.rejected_iterations = rejected_iterations;
+  if (may_reject) m_dt_cap = rejections > 0 ? double(r.dt) : std::min(m_dt_cap * rule.dt_growth, 1e30);
   r.seconds.pressure_solve = since(t0);
 
   integrate(s, m_a_other.data(), m_a_pressure.data(), r.dt);

@@ -30,6 +30,14 @@ struct TimeStepRule {
   // stop_merge_fraction of the step (stretched by at most that fraction), so that no sliver
   // of a step is left over. Must lie after the state's time.
   double t_stop = std::numeric_limits<double>::infinity();
+  // Step rejection (iterative solvers): a step whose pressure solve fails (it stops at
+  // max_iterations above its tolerance, or its largest predicted compression exceeds
+  // reject_compression) is solved again at half the step, up to max_rejections times; after a
+  // rejection the next steps are capped at the accepted step, the cap growing by dt_growth per
+  // step [IAGT10: PCISPH's density-error-driven step, reverted and repeated when too large].
+  int max_rejections = 6;
+  double reject_compression = 0.05;
+  double dt_growth = 1.1;
 };
 
 inline constexpr double stop_merge_fraction = 1e-6;
@@ -50,6 +58,12 @@ struct PressureReport {
   int divergence_iterations = -1;
   double divergence_error = 0;
   bool divergence_max_iterations_hit = false;
+  // The largest predicted compression max(rho - rho0, 0) / rho0 at the solve's stop (<0: the
+  // solver predicts none, e.g. WCSPH).
+  double compression_max = -1;
+  // Solves of this step that were rejected (step rejection), and their iterations.
+  int rejections = 0;
+  int rejected_iterations = 0;
 };
 
 struct PhaseSeconds {
@@ -86,6 +100,8 @@ class Solver {
   virtual std::string name() const = 0;
   // The dt this solver would take for the state's current velocities (for `sphbench check`).
   Real choose_dt(const State<D>& s, const TimeStepRule& rule) const;
+  // The cap on dt that step rejection left (+inf when none).
+  double dt_cap() const { return m_dt_cap; }
 
  protected:
   // Fills m_a_pressure (pressure acceleration per fluid particle) and s.fluid.p for this step.
@@ -101,6 +117,10 @@ class Solver {
   std::vector<Vec<D>> m_a_pressure;  // pressure acceleration [m/s^2]
   StepGradients<D> m_grad;           // the step's kernel gradients at the start-of-step positions
   std::vector<Real> m_pass_scratch;  // p / rho^2 per particle, for the pressure-force pass
+
+ private:
+  double m_dt_cap = std::numeric_limits<double>::infinity();
+  std::vector<Real> m_p_saved;  // the pressure before a solve, restored when it is rejected
 };
 
 }  // namespace sph

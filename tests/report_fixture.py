@@ -113,9 +113,9 @@ def make_hydro(folder):
                 r = run_cell(folder, cid, "hydrostatic_2d", solver, dict(params, seed=rep + 1))
                 context = context or r["context"]
                 entries.append(entry(len(entries), cid, "hydrostatic_2d", solver, 2, rep, rep + 1, params, r["status"]))
-    # A classic cell that diverges: the README's hydrostatic_2d at dt_max 2 ms.
-    params = {"time.end": 0.04, "time.dt_max": 0.002, "measure.every": 1}
-    cid = "hydrostatic_2d-pcisph-dt_max=0.002-t1-r0"
+    # A classic cell that diverges: hydrostatic_2d at dt_max 2 ms without step rejection.
+    params = {"time.end": 0.04, "time.dt_max": 0.002, "time.max_rejections": 0, "measure.every": 1}
+    cid = "hydrostatic_2d-pcisph-dt_max=0.002-max_rejections=0-t1-r0"
     r = run_cell(folder, cid, "hydrostatic_2d", "pcisph", params)
     assert r["status"] == "diverged", r["status"]
     entries.append(entry(len(entries), cid, "hydrostatic_2d", "pcisph", 2, 0, 0, params, "diverged", r["reason"]))

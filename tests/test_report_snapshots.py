@@ -65,6 +65,19 @@ def vtp_bytes(points, velocities, real, time=0.5, block_order=None, header_type=
     return head.encode("ascii") + blocks + b"\n  </AppendedData>\n</VTKFile>\n"
 
 
+def legacy_vtk_text(points, velocities):
+    """A legacy ASCII VTK polydata file as the program wrote them before .vtp, each value in
+    repr() (a double that parses back exactly)."""
+    n = len(points)
+    lines = ["# vtk DataFile Version 3.0", "sphbench fluid particles", "ASCII", "DATASET POLYDATA",
+             f"POINTS {n} float"]
+    lines += [" ".join(repr(float(c)) for c in p) for p in points]
+    lines += [f"VERTICES {n} {2 * n}"] + [f"1 {i}" for i in range(n)]
+    lines += [f"POINT_DATA {n}", "VECTORS velocity float"]
+    lines += [" ".join(repr(float(c)) for c in v) for v in velocities]
+    return "\n".join(lines) + "\n"
+
+
 def float32(x):
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
@@ -137,24 +150,26 @@ class VtpReaderTest(unittest.TestCase):
         self.assert_refused(b"\x00\x01 binary junk", "neither a VTK XML file nor a legacy VTK file")
 
     def test_a_report_figure_from_vtp_equals_the_one_from_vtk(self):
-        # The program's legacy .vtk snapshots, rewritten as .vtp (Float64 holds the parsed values
-        # exactly): the report draws the very same pixels.
+        # The program's .vtp snapshots, rewritten as legacy ASCII .vtk (repr() holds the values
+        # exactly): the report draws the very same pixels from either.
         import matplotlib.image
-        src = fx.copy_folder("splash", "splash_vtk")
-        dst = fx.copy_folder("splash", "splash_vtp")
+        src = fx.copy_folder("splash", "splash_vtp")
+        dst = fx.copy_folder("splash", "splash_vtk")
         for path in fx.result_files(dst):
             doc = load(path)
             for s in doc["snapshots"]:
-                vtk = os.path.join(dst, s["file"])
-                pos, vel = read_vtk(vtk)
-                s["file"] = s["file"][:-len(".vtk")] + ".vtp"
-                with open(os.path.join(dst, s["file"]), "wb") as f:
-                    f.write(vtp_bytes(pos.tolist(), vel.tolist(), "Float64", time=s["sim_time"]))
-                os.remove(vtk)
+                vtp = os.path.join(dst, s["file"])
+                self.assertTrue(vtp.endswith(".vtp"), vtp)
+                pos, vel = read_snapshot(vtp)
+                s["file"] = s["file"][:-len(".vtp")] + ".vtk"
+                with open(os.path.join(dst, s["file"]), "w", encoding="ascii") as f:
+                    f.write(legacy_vtk_text(pos.tolist(), vel.tolist()))
+                self.assertTrue((read_vtk(os.path.join(dst, s["file"]))[0] == pos).all())
+                os.remove(vtp)
             save(path, doc)
-        self.assertFalse(glob.glob(os.path.join(dst, "*.snapshots", "*.vtk")))
+        self.assertFalse(glob.glob(os.path.join(dst, "*.snapshots", "*.vtp")))
         out = {}
-        for name, folder in (("vtk", src), ("vtp", dst)):
+        for name, folder in (("vtp", src), ("vtk", dst)):
             index = load(os.path.join(folder, "matrix.json"))
             index["report"] = {"plots": ["snapshots"]}
             save(os.path.join(folder, "matrix.json"), index)
@@ -178,8 +193,8 @@ class VtpReaderTest(unittest.TestCase):
         path = sorted(fx.result_files(d))[0]
         doc = load(path)
         s = doc["snapshots"][0]
-        pos, vel = read_vtk(os.path.join(d, s["file"]))
-        s["file"] = s["file"][:-len(".vtk")] + ".vtp"
+        pos, vel = read_snapshot(os.path.join(d, s["file"]))
+        os.remove(os.path.join(d, s["file"]))
         with open(os.path.join(d, s["file"]), "wb") as f:
             f.write(vtp_bytes(pos.tolist(), vel.tolist(), "Float32")[:-100])
         save(path, doc)

@@ -426,7 +426,9 @@ TEST_P(EverySolver, MaxStopRuleBindsTheLargestCompression) {
     ASSERT_EQ(r["status"], "ok") << rule;
     const Json& s = r["series"];
     for (size_t k = 0; k < s["t"].size(); ++k)
-      if (s["iterations"][k].get<int>() < 200) EXPECT_LE(s["solver_error"][k].get<double>(), 0.002) << rule << " step " << k;
+      if (s["iterations"][k].get<int>() < 200) {
+        EXPECT_LE(s["solver_error"][k].get<double>(), 0.002) << rule << " step " << k;
+      }
     (std::string(rule) == "max" ? it_max : it_mean) = r["summary"]["iterations_avg"].get<double>();
   }
   EXPECT_GT(it_max, it_mean) << "the largest compression is a stricter rule than the mean";

@@ -292,8 +292,15 @@ TEST_P(ValidateSolver, DamBreakFrontFollowsMartinMoyce) {
 // rho0 g H. One probe alone reads the particle-level noise of the pressure field too, which at
 // this resolution is +-3-5% from probe to probe along the floor (see README "Validation").
 TEST_P(ValidateSolver, HydrostaticBottomPressure) {
-  Scenario sc = load_scenario(source_dir + "/scenarios/hydrostatic_2d.json",
-                              {"spacing=0.025", "measure.probes=[[0.1,0],[0.15,0],[0.2,0],[0.25,0],[0.3,0],[0.35,0],[0.4,0]]"});
+  // The iterative solvers at a tolerance of 1e-4: a converged pressure field. At their default
+  // tolerances the implicit solvers meet the density error with a pressure 8-14% below
+  // (iisph) or 6-16% above (dfsph) hydrostatic, a result of their few iterations and warm
+  // starts (docs/validation.md); at 1e-4 every solver reads within 1.5% here.
+  std::vector<std::string> sets = {"spacing=0.025", "measure.probes=[[0.1,0],[0.15,0],[0.2,0],[0.25,0],[0.3,0],[0.35,0],[0.4,0]]"};
+  const SolverInfo* info = builtin_registry().find(GetParam());
+  for (auto& p : info->params)
+    if (p.name == "max_density_error") sets.push_back("solver." + GetParam() + ".max_density_error=0.0001");
+  Scenario sc = load_scenario(source_dir + "/scenarios/hydrostatic_2d.json", sets);
   ASSERT_EQ(sc.t_end, 2.0);
   const Json r = run_simulation(prepare_run(std::move(sc), GetParam(), 1));
   ASSERT_EQ(r["status"], "ok") << r.value("reason", "");
