@@ -223,6 +223,8 @@ std::unique_ptr<Solver<3>> fixed_iterations(const std::string& name, const Json&
   Json params = parameters;
   params["min_iterations"] = k;
   params["max_iterations"] = k;
+  // DFSPH: the density solve's iterations alone (its divergence solve varies step to step).
+  if (params.contains("divergence_solve")) params["divergence_solve"] = "off";
   return builtin_registry().find(name)->make3(params, s, sc);
 }
 
@@ -235,6 +237,7 @@ void BM_PcisphIteration(benchmark::State& st, const std::string& name) {
   TimeStepRule rule;
   rule.cfl = Real(sc.cfl);
   rule.dt_max = Real(sc.dt_max);
+  rule.max_rejections = 0;  // the fixed iterations may end above the tolerance: no retry
   State<3> s0 = build_state<3>(sc);
   {
     auto warm = builtin_registry().find(name)->make3(spec.parameters, s0, sc);
@@ -257,6 +260,9 @@ void BM_PcisphIteration(benchmark::State& st, const std::string& name) {
 }
 BENCHMARK_CAPTURE(BM_PcisphIteration, pcisph, std::string("pcisph"))->Arg(8000)->Arg(64000)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PcisphIteration, pcisph_splash, std::string("pcisph_splash"))->Arg(8000)->Arg(64000)->UseManualTime()->Unit(benchmark::kMillisecond);
+// The implicit solvers' iteration the same way (dfsph: the density solve, divergence solve off).
+BENCHMARK_CAPTURE(BM_PcisphIteration, iisph, std::string("iisph"))->Arg(8000)->Arg(64000)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PcisphIteration, dfsph, std::string("dfsph"))->Arg(8000)->Arg(64000)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 // One whole step of each registered solver on the 8k block (first step from rest).
 void BM_SolverStep(benchmark::State& st, const std::string& name) {
@@ -283,6 +289,8 @@ void BM_SolverStep(benchmark::State& st, const std::string& name) {
 BENCHMARK_CAPTURE(BM_SolverStep, wcsph, std::string("wcsph"))->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SolverStep, pcisph, std::string("pcisph"))->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SolverStep, pcisph_splash, std::string("pcisph_splash"))->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SolverStep, iisph, std::string("iisph"))->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SolverStep, dfsph, std::string("dfsph"))->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
