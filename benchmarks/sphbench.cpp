@@ -227,7 +227,7 @@ int cmd_check(const std::string& file, const std::string& solver, const std::vec
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"sphbench: a research harness for SPH pressure solvers (WCSPH, PCISPH, improved-splash PCISPH).\n"
+  CLI::App app{"sphbench: a research harness for SPH pressure solvers (WCSPH, PCISPH, improved-splash PCISPH, IISPH, DFSPH).\n"
                "Runs scenario files and writes versioned JSON results (sphbench.result/1)."};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("sphbench ") + "0.1.0");

@@ -15,6 +15,13 @@ DIR/report, DIR the first folder):
     snapshots_*.png          side-by-side particle snapshots coloured by speed (figures 1-2), from
                              the results' snapshot files (.vtp, VTK XML, or the older legacy .vtk)
     ablation.png/.md/.csv    density error and fps per error term and particle count
+    ablation_variants.md/.csv  per error_term x pressure_update: runs that ended, time of
+                             divergence, errors up to it, splash fraction
+    solvers.md/.csv          every solver side by side over the windows (matrices/solvers.json)
+    work_precision.png/.md/.csv  error against cost over the tolerance sweep, one curve per
+                             solver variant (matrices/work_precision*.json)
+    stability.png/.md/.csv   ok / diverged over CFL numbers per solver and scene, the largest
+                             stable CFL (matrices/stability*.json)
     validation.md/.csv, validation_front.png, validation_hydrostatic.png
                              the Martin & Moyce (1952) dam break and the hydrostatic tank
                              (cells of dam_break_mm* and hydrostatic* scenarios, compared by
