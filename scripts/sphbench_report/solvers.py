@@ -2,7 +2,8 @@
 import csv
 import io
 
-from .study import divergence_time, ordered, scene_key, scene_labels, stats, variant_key, variant_text
+from .study import (add_section, divergence_time, ordered, scene_key, scene_labels, stats, variant_key,
+                    variant_text)
 from .tables import window_values
 from .text import csv_number, fmt, fmt_ms, md_escape
 
@@ -156,14 +157,9 @@ def section(rep):
         f.report is not None and "solvers" in f.report for f in rep.folders)]
     if not scenes:
         return
-    text = solvers_markdown(scenes)
-    rep.write("solvers.md", text + "\n")
-    rep.write("solvers.csv", solvers_csv(scenes))
-    rep.md += ["## Every solver side by side", "",
-               "Files: [solvers.md](solvers.md), [solvers.csv](solvers.csv). " + fmt_summary(scenes), ""]
-    body = text.split("\n")
-    rep.md += ["#" + l if l.startswith("#") else l for l in body[2:]]
-    rep.md.append("")
+    add_section(rep, "solvers", "Every solver side by side",
+                "Files: [solvers.md](solvers.md), [solvers.csv](solvers.csv). " + fmt_summary(scenes),
+                solvers_markdown(scenes), solvers_csv(scenes))
 
 
 def fmt_summary(scenes):

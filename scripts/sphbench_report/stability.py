@@ -3,7 +3,7 @@ import csv
 import io
 import json
 
-from .study import divergence_time, ordered, scene_key, scene_labels, variant_key, variant_text
+from .study import add_section, divergence_time, ordered, scene_key, scene_labels, variant_key, variant_text
 from .style import grid, pyplot, save
 from .text import md_escape
 
@@ -203,15 +203,8 @@ def section(rep):
     if not scenes:
         rep.skipped.append("stability: no cell with a CFL number")
         return
-    plot_stability(scenes, rep.path("stability.png"))
-    rep.written.append("stability.png")
-    text = stability_markdown(scenes)
-    rep.write("stability.md", text + "\n")
-    rep.write("stability.csv", stability_csv(scenes))
-    rep.md += ["## Stability", "", "![stability](stability.png)", "",
-               "Which solver runs to the end at which CFL number (time.dt_max raised so that the CFL number binds), "
-               "per scene, over the seeds; the largest stable CFL number per solver and scene. Numbers: "
-               "[stability.md](stability.md), [stability.csv](stability.csv).", ""]
-    body = text.split("\n")
-    rep.md += ["#" + l if l.startswith("#") else l for l in body[2:]]
-    rep.md.append("")
+    add_section(rep, "stability", "Stability",
+                "Which solver runs to the end at which CFL number (time.dt_max raised so that the CFL number binds), "
+                "per scene, over the seeds; the largest stable CFL number per solver and scene. Numbers: "
+                "[stability.md](stability.md), [stability.csv](stability.csv).",
+                stability_markdown(scenes), stability_csv(scenes), lambda path: plot_stability(scenes, path))

@@ -103,3 +103,20 @@ def status_text(cells):
             text += " (t = " + ", ".join(f"{t:.3g}" for t in ts) + " s)"
         parts.append(text)
     return "; ".join(parts)
+
+
+def add_section(rep, name, title, caption, text, csv, plot=None):
+    """Writes a study section: NAME.md (text) and NAME.csv, NAME.png when plot(path) draws it,
+    and report.md's part: the title, the figure, the caption and the text's tables (their
+    headings one level down)."""
+    head = ["## " + title, ""]
+    if plot is not None:
+        plot(rep.path(name + ".png"))
+        rep.written.append(name + ".png")
+        head += [f"![{name}]({name}.png)", ""]
+    rep.write(name + ".md", text + "\n")
+    rep.write(name + ".csv", csv)
+    rep.md += head + [caption, ""]
+    body = text.split("\n")
+    rep.md += ["#" + l if l.startswith("#") else l for l in body[2:]]
+    rep.md.append("")

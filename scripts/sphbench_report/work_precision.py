@@ -2,7 +2,7 @@
 import csv
 import io
 
-from .study import (divergence_time, evaluations_per_sim_second, ordered, scene_key, scene_labels, stats,
+from .study import (add_section, divergence_time, evaluations_per_sim_second, ordered, scene_key, scene_labels, stats,
                     status_text, swept_solver_parameters, variant_key, variant_text, wall_per_sim_second)
 from .style import LINE_STYLES, below_legend, pyplot, save
 from .text import csv_number, fmt, fmt_ms, md_escape
@@ -203,16 +203,10 @@ def section(rep):
     if not folders:
         return
     scenes = build_work_precision([c for f in folders for c in f.cells])
-    plot_work_precision(scenes, rep.path("work_precision.png"))
-    rep.written.append("work_precision.png")
-    text = work_precision_markdown(scenes)
-    rep.write("work_precision.md", text + "\n")
-    rep.write("work_precision.csv", work_precision_csv(scenes))
-    rep.md += ["## Work-precision", "", "![work_precision](work_precision.png)", "",
-               "Achieved density error (mean and per-step largest compression) against cost (wall seconds and "
-               "pressure evaluations per simulated second), log-log, one curve per solver variant over its "
-               "tolerances (WCSPH over its speed of sound); mean over seeds, X where a seed diverged. Numbers: "
-               "[work_precision.md](work_precision.md), [work_precision.csv](work_precision.csv).", ""]
-    body = text.split("\n")
-    rep.md += ["#" + l if l.startswith("#") else l for l in body[2:]]
-    rep.md.append("")
+    add_section(rep, "work_precision", "Work-precision",
+                "Achieved density error (mean and per-step largest compression) against cost (wall seconds and "
+                "pressure evaluations per simulated second), log-log, one curve per solver variant over its "
+                "tolerances (WCSPH over its speed of sound); mean over seeds, X where a seed diverged. Numbers: "
+                "[work_precision.md](work_precision.md), [work_precision.csv](work_precision.csv).",
+                work_precision_markdown(scenes), work_precision_csv(scenes),
+                lambda path: plot_work_precision(scenes, path))
