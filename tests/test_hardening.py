@@ -117,13 +117,14 @@ class TestDeterminism(HardeningCase):
     ]
 
     def test_two_identical_runs_give_identical_results(self):
+        # The second run on one thread: the same numbers for any thread count (DESIGN section 5).
         for solver in registered_solvers(self.tmp):
             for name, args in self.CASES:
                 with self.subTest(scenario=name, solver=solver):
                     runs = []
-                    for k in (1, 2):
+                    for k in (2, 1):
                         out = os.path.join(self.fresh(f"{name}-{solver}-{k}"), "result.json")
-                        result, _, _ = self.run_result(args + ["--solver", solver, "--threads", "2"], out)
+                        result, _, _ = self.run_result(args + ["--solver", solver, "--threads", str(k)], out)
                         runs.append((out, result))
                     (out1, r1), (out2, r2) = runs
                     self.assertEqual(r1["status"], "ok", f"{name} with {solver}: {r1.get('reason')}")
