@@ -64,11 +64,12 @@ class WorkPrecisionTest(unittest.TestCase):
             wall = statistics.fmean(x["summary"]["wall_s"] / x["summary"]["sim_time"] for x in results)
             self.assertTrue(math.isclose(float(r["wall_mean"]), wall, rel_tol=1e-12))
             # One pressure evaluation per step for wcsph; the iterations (and DFSPH's divergence
-            # iterations) per step otherwise; per simulated second.
+            # iterations, and the rejected solves' iterations) per step otherwise; per simulated
+            # second.
             ev = []
             for x in results:
                 s = x["summary"]
-                it = s["iterations_avg"] + s.get("divergence_iterations_avg", 0.0)
+                it = s["iterations_avg"] + s.get("divergence_iterations_avg", 0.0) + s["rejected_iterations"] / s["steps"]
                 ev.append((1.0 if solver == "wcsph" else it) / s["dt_avg"])
             self.assertTrue(math.isclose(float(r["evaluations_mean"]), statistics.fmean(ev), rel_tol=1e-12),
                             (r["evaluations_mean"], ev))

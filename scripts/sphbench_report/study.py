@@ -70,8 +70,10 @@ def wall_per_sim_second(cell):
 
 def evaluations_per_sim_second(cell):
     """Pressure evaluations per simulated second, machine-independent: (iterations_avg +
-    divergence_iterations_avg) / dt_avg, where a step without pressure iterations (an explicit
-    solver: iterations_avg 0) counts as one evaluation (one pressure computation per step)."""
+    divergence_iterations_avg + rejected_iterations / steps) / dt_avg (the iterations of solves
+    that step rejection threw away are work too), where a step without pressure iterations (an
+    explicit solver: iterations_avg 0) counts as one evaluation (one pressure computation per
+    step)."""
     dt = cell.summary("dt_avg")
     if dt is None:
         steps, sim = cell.summary("steps"), cell.summary("sim_time")
@@ -80,6 +82,9 @@ def evaluations_per_sim_second(cell):
     if not dt or it is None:
         return None
     it += cell.summary("divergence_iterations_avg") or 0.0
+    steps = cell.summary("steps")
+    if steps:
+        it += (cell.summary("rejected_iterations") or 0.0) / steps
     return max(it, 1.0) / dt
 
 
