@@ -9,7 +9,6 @@ from .style import MARKERS, below_legend, pyplot, save, solver_styles
 from .text import csv_number, md_escape
 
 VALIDATION_PREFIXES = ("dam_break_mm", "hydrostatic")
-SOLVER_ORDER = {"wcsph": 0, "pcisph": 1, "pcisph_splash": 2}
 
 
 def validate_front_module():
@@ -54,8 +53,12 @@ def build_validation(cells):
             out["skipped"].append((c, str(e)))
         except (KeyError, TypeError, IndexError, ValueError, ZeroDivisionError) as e:
             out["skipped"].append((c, f"unexpected result layout ({type(e).__name__}: {e})"))
+    # Solvers in the order the matrices list them (the registry's, for "solver": "all").
+    rank = {}
+    for c in sorted(cells, key=lambda c: c.order):
+        rank.setdefault(c.solver, len(rank))
     for kind in ("front", "hydrostatic"):
-        out[kind].sort(key=lambda r: (r["cell"].scenario, SOLVER_ORDER.get(r["cell"].solver, 9), r["label"],
+        out[kind].sort(key=lambda r: (r["cell"].scenario, rank[r["cell"].solver], r["label"],
                                       r["resolution"], r["cell"].order))
     return out
 
