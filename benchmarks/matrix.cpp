@@ -503,17 +503,17 @@ int finalise(const Matrix& m, const std::string& out_dir) {
   remove_stale_temporaries(out_dir, true);
   const Json idx = write_index(m, out_dir, false);
   std::map<std::string, int> by_status;
-  std::string todo;
+  std::string incomplete;
   for (auto& c : idx["cells"]) {
     const std::string st = c["status"].get<std::string>();
     ++by_status[st];
-    if (st != "ok" && st != "diverged") todo += (todo.empty() ? "" : " ") + std::to_string(c["index"].get<int>());
+    if (st != "ok" && st != "diverged") incomplete += (incomplete.empty() ? "" : " ") + std::to_string(c["index"].get<int>());
   }
   std::printf("matrix %s: %zu cells: %d ok, %d diverged, %d failed, %d missing\n", m.name.c_str(), m.cells.size(),
               by_status["ok"], by_status["diverged"], by_status["failed"], by_status["missing"]);
   std::printf("index: %s (%s)\n", index_path.c_str(), idx["complete"].get<bool>() ? "complete" : "incomplete");
-  if (todo.empty()) return 0;
-  std::printf("incomplete cells: %s\n", todo.c_str());
+  if (incomplete.empty()) return 0;
+  std::printf("incomplete cells: %s\n", incomplete.c_str());
   std::fprintf(stderr, "matrix %s: %d cells without a result; sphbench matrix %s --out-dir %s --resume runs them\n", m.name.c_str(),
                by_status["failed"] + by_status["missing"], m.file.c_str(), out_dir.c_str());
   return 1;

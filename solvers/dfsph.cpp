@@ -23,9 +23,7 @@ class Dfsph final : public Solver<D> {
       : m_density(read_iteration_control(params, density_iteration)),
         m_divergence(read_iteration_control(params, divergence_iteration)),
         m_divergence_solve(params.at("divergence_solve").get<std::string>() == "on"),
-        // D_i of a particle inside the rest lattice (S = B = 0); below a millionth of it a
-        // particle has no neighbours to push against and gets no pressure.
-        m_diag_floor(1e-6 * double(s.mass) * double(s.mass) * double(pcisph_gradient_sum<D>(s.kernel, s.dx))) {}
+        m_diag_floor(pressure_diagonal_floor(s)) {}
   std::string name() const override { return "dfsph"; }
   Json parameters() const override {
     Json p;

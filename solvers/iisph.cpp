@@ -21,9 +21,7 @@ class Iisph final : public Solver<D> {
   Iisph(const Json& params, const State<D>& s)
       : m_control(read_iteration_control(params, iisph_iteration)),
         m_omega(params.at("omega").get<double>()),
-        // D_i of a particle inside the rest lattice (S = B = 0); below a millionth of it a
-        // particle has no neighbours to push against and gets no pressure.
-        m_diag_floor(1e-6 * double(s.mass) * double(s.mass) * double(pcisph_gradient_sum<D>(s.kernel, s.dx))) {}
+        m_diag_floor(pressure_diagonal_floor(s)) {}
   std::string name() const override { return "iisph"; }
   Json parameters() const override {
     Json p;

@@ -27,6 +27,14 @@ namespace sph {
 template <int D>
 Real pcisph_gradient_sum(const Kernel<D>& K, Real dx);
 
+// The implicit solvers' floor on pressure_diagonal's D_i: a millionth of D_i of a particle inside
+// the rest lattice (S = B = 0: m^2 sum_j |gradW_j|^2); below it a particle has no neighbours to
+// push against and gets no pressure (IISPH, DFSPH).
+template <int D>
+double pressure_diagonal_floor(const State<D>& s) {
+  return 1e-6 * double(s.mass) * double(s.mass) * double(pcisph_gradient_sum<D>(s.kernel, s.dx));
+}
+
 // delta for a time step dt [SP09 eq. 8].
 inline double pcisph_delta(double gradient_sum, double dt, double mass, double rho0) {
   const double beta = 2.0 * (dt * mass / rho0) * (dt * mass / rho0);

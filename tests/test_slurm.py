@@ -33,6 +33,7 @@ import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from test_cli import first_difference, strip_timing  # noqa: E402
+from test_matrix import results  # noqa: E402  ({cell id: result} of a folder)
 
 SPHBENCH = os.path.abspath(os.environ.get("SPHBENCH", "build/release/benchmarks/sphbench"))
 SRC = os.path.abspath(os.environ.get("SPHBENCH_SOURCE_DIR", os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
@@ -213,16 +214,6 @@ PartitionName=test Nodes={NODE} Default=YES MaxTime=INFINITE State=UP
                 except ProcessLookupError:
                     pass
         shutil.rmtree(self.dir, ignore_errors=True)
-
-
-def results(folder):
-    """{cell id: result} of every result file in folder (the index excluded)."""
-    out = {}
-    for f in sorted(os.listdir(folder)):
-        if f.endswith(".json") and f != "matrix.json":
-            with open(os.path.join(folder, f)) as fh:
-                out[f[:-5]] = json.load(fh)
-    return out
 
 
 def raw_results(folder):

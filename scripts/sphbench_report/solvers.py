@@ -2,8 +2,7 @@
 import csv
 import io
 
-from .study import (add_section, divergence_time, ordered, scene_key, scene_labels, stats, variant_key,
-                    variant_text)
+from .study import add_section, divergence_time, ordered, scenes_of, stats, variant_key, variant_text
 from .tables import window_values
 from .text import csv_number, fmt, fmt_ms, md_escape
 
@@ -23,13 +22,8 @@ def build_solvers(cells):
     solver parameters, in the results' order, which is the registry's for "solver": "all"):
     [{key, label, dimension, fluid_particles, columns: [{label, cells, shown, shown_diverged}],
     windows: [(window, t_start, t_end)]}]."""
-    scenes = {}
-    for c in cells:
-        scenes.setdefault(scene_key(c), []).append(c)
-    labels = scene_labels(list(scenes))
     out = []
-    for key in ordered(scenes):
-        cs = scenes[key]
+    for key, label, cs in scenes_of(cells):
         by_variant = {}
         for c in cs:
             by_variant.setdefault(variant_key(c), []).append(c)
@@ -49,7 +43,7 @@ def build_solvers(cells):
                 if isinstance(s, dict) and isinstance(s.get("window"), int) and s["window"] not in windows:
                     windows[s["window"]] = (s.get("t_start"), s.get("t_end"))
         fluid = sorted({c.fluid_particles for c in cs if c.fluid_particles})
-        out.append({"key": key, "label": labels[key], "dimension": next((c.dimension for c in cs), None),
+        out.append({"key": key, "label": label, "dimension": next((c.dimension for c in cs), None),
                     "fluid_particles": fluid, "columns": columns,
                     "windows": [(w, *windows[w]) for w in sorted(windows)]})
     return out

@@ -3,7 +3,7 @@ import csv
 import io
 import json
 
-from .study import add_section, divergence_time, ordered, scene_key, scene_labels, variant_key, variant_text
+from .study import (add_section, divergence_time, ordered, scenes_of, variant_key, variant_text)
 from .style import grid, pyplot, save
 from .text import md_escape
 
@@ -35,14 +35,8 @@ def state_of(cells):
 def build_stability(cells):
     """Scenes [{key, label, cfls, rows: [{label, solver, cells: {cfl: [cells]}, states: {cfl:
     state}, largest_stable}]}], rows in the results' order (the registry's)."""
-    scenes = {}
-    for c in cells:
-        if cfl_of(c) is not None:
-            scenes.setdefault(scene_key(c, drop=(CFL_AXIS,)), []).append(c)
-    labels = scene_labels(list(scenes))
     out = []
-    for key in ordered(scenes):
-        cs = scenes[key]
+    for key, label, cs in scenes_of([c for c in cells if cfl_of(c) is not None], drop=(CFL_AXIS,)):
         cfls = sorted({cfl_of(c) for c in cs})
         rows = {}
         for c in cs:
@@ -55,7 +49,7 @@ def build_stability(cells):
             states = {x: state_of(by_cfl.get(x, [])) for x in cfls}
             built.append({"label": variant_text(v), "solver": v[0], "cells": by_cfl, "states": states,
                           "largest_stable": largest_stable(cfls, states)})
-        out.append({"key": key, "label": labels[key], "cfls": cfls, "rows": built})
+        out.append({"key": key, "label": label, "cfls": cfls, "rows": built})
     return out
 
 

@@ -53,6 +53,15 @@ def ordered(groups):
     return sorted(groups, key=lambda k: min(c.order for c in groups[k]))
 
 
+def scenes_of(cells, drop=()):
+    """[(scene key, label, [cells])] in the matrix's order: the cells grouped by scene_key."""
+    scenes = {}
+    for c in cells:
+        scenes.setdefault(scene_key(c, drop), []).append(c)
+    labels = scene_labels(list(scenes))
+    return [(key, labels[key], scenes[key]) for key in ordered(scenes)]
+
+
 def divergence_time(cell):
     """The simulated time at which a diverged cell stopped (failed_at, else its summary's
     sim_time); None for any other cell."""

@@ -2,7 +2,7 @@
 import csv
 import io
 
-from .study import (add_section, divergence_time, evaluations_per_sim_second, ordered, scene_key, scene_labels, stats,
+from .study import (add_section, divergence_time, evaluations_per_sim_second, ordered, scenes_of, stats,
                     status_text, swept_solver_parameters, variant_key, variant_text, wall_per_sim_second)
 from .style import LINE_STYLES, below_legend, pyplot, save
 from .text import csv_number, fmt, fmt_ms, md_escape
@@ -28,14 +28,10 @@ def build_work_precision(cells):
     """Scenes [{key, label, curves: [{label, solver, parameter, points: [{value, cells, status,
     diverged, stats: {metric: (mean, std, n)}}]}]}]; a point is the mean over its seeds of every
     run with a result, a diverged run up to its divergence (the point is then marked diverged)."""
-    scenes = {}
-    for c in cells:
-        scenes.setdefault(scene_key(c), []).append(c)
-    labels = scene_labels(list(scenes))
     out = []
-    for key in ordered(scenes):
+    for key, label, scene_cells in scenes_of(cells):
         curves = {}
-        for c in scenes[key]:
+        for c in scene_cells:
             p = sweep_parameter(c)
             curves.setdefault(variant_key(c, exclude=(p,) if p else ()), []).append(c)
         built = []
@@ -58,7 +54,7 @@ def build_work_precision(cells):
                             "diverged": any(c.status != "ok" for c in pc), "stats": st,
                             "t_diverged": [t for t in (divergence_time(c) for c in pc) if t is not None]})
             built.append({"label": variant_text(v), "solver": v[0], "parameter": param, "points": pts})
-        out.append({"key": key, "label": labels[key], "curves": built})
+        out.append({"key": key, "label": label, "curves": built})
     return out
 
 
