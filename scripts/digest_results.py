@@ -1,0 +1,71 @@
+#!/usr/bin/python3
+"""Copies a matrix's result folder without the per-step series: a digest small enough to commit.
+
+    scripts/digest_results.py SRC DST
+
+Every whole cell result in SRC (sphbench.result/1) is written to DST under the same name with its
+`series` object removed (the summary, the windowed samples, the context and the cell stay: the
+report's tables and study figures read nothing else); SRC's matrix.json is copied as it is.
+Files of DST that SRC also has are replaced; others are left. A digest counts as a whole result
+for `sphbench matrix --resume` (a later run into DST runs only the missing cells), but not for
+the report's time-series plots. Exit status 2 with one line on bad input.
+"""
+import json
+import os
+import sys
+
+RESULT_SCHEMA = "sphbench.result/1"
+
+
+def fail(message):
+    print(f"digest_results: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def write_atomic(path, doc):
+    tmp = f"{path}.tmp.{os.getpid()}"
+    with open(tmp, "w") as f:
+        json.dump(doc, f, separators=(",", ":"))
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def main(argv):
+    if len(argv) == 2 and argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        return 0
+    if len(argv) != 3:
+        fail("usage: digest_results.py SRC DST (--help says more)")
+    src, dst = argv[1], argv[2]
+    if not os.path.isdir(src):
+        fail(f"{src}: no such folder")
+    if os.path.abspath(src) == os.path.abspath(dst):
+        fail(f"{dst}: expected a folder other than the source")
+    cells = []
+    for name in sorted(os.listdir(src)):
+        if not name.endswith(".json") or name == "matrix.json":
+            continue
+        path = os.path.join(src, name)
+        try:
+            with open(path) as f:
+                doc = json.load(f)
+        except (OSError, ValueError):
+            continue  # a result still being written, or not a result: not a whole cell
+        if isinstance(doc, dict) and doc.get("schema") == RESULT_SCHEMA and "status" in doc:
+            doc.pop("series", None)
+            cells.append((name, doc))
+    index = os.path.join(src, "matrix.json")
+    if not cells and not os.path.isfile(index):
+        fail(f"{src}: no sphbench results and no matrix.json")
+    os.makedirs(dst, exist_ok=True)
+    for name, doc in cells:
+        write_atomic(os.path.join(dst, name), doc)
+    if os.path.isfile(index):
+        with open(index) as f:
+            write_atomic(os.path.join(dst, "matrix.json"), json.load(f))
+    print(f"digest_results: {len(cells)} results from {src} to {dst}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
