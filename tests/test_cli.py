@@ -812,7 +812,9 @@ class TestRuns(SphbenchTestCase):
         base = [os.path.join(SCENARIOS, "dam_break_2d.json"), "--set", "particles=800", "--set", "time.end=0.03",
                 "--set", "measure.snapshots=[]", "--set", "measure.every=1"]
         listing = sphbench(["list"], self.tmp).stdout
-        solvers = [s for s in ("wcsph", "pcisph", "pcisph_splash") if re.search(rf"^  {s}: ", listing, re.M)]
+        # Every registered solver (the stability matrix runs one thread a cell on this promise).
+        solvers = re.findall(r"^  ([a-z0-9_]+): ", listing.split("bundled scenarios")[0], re.M)
+        self.assertGreaterEqual(len(solvers), 5, listing)
         for solver in solvers:
             with self.subTest(solver=solver):
                 r1 = self.run_ok(base + ["--solver", solver, "--threads", "1"], os.path.join(self.tmp, f"{solver}-1.json"))
