@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "common/parallel.hpp"
+#include "common/setup.hpp"
 #include "common/sph_passes.hpp"
 
 namespace sph {
@@ -103,17 +104,22 @@ std::string position_divergence(const State<D>& s) {
     const Vec<D>& x = s.fluid.x[i];
     const Vec<D>& v = s.fluid.v[i];
     if (!x.allFinite() || !v.allFinite()) return 2.0;
-    return s.container.outside_by(x) > limit ? 1.0 : 0.0;
+    return s.container.outside_by(x) > limit || v.norm() > s.speed_limit ? 1.0 : 0.0;
   });
   if (bad < 1.0) return "";
   // Name the first offending particle (lowest slot), for the record.
   for (Index i = 0; i < n; ++i) {
     const Vec<D>& x = s.fluid.x[i];
     const bool nonfinite = !x.allFinite() || !s.fluid.v[i].allFinite();
-    if (!nonfinite && s.container.outside_by(x) <= limit) continue;
+    const bool outside = !nonfinite && s.container.outside_by(x) > limit;
+    if (!nonfinite && !outside && s.fluid.v[i].norm() <= s.speed_limit) continue;
     std::ostringstream m;
-    m << (nonfinite ? "non-finite position or velocity" : "a particle left the container by more than h") << " (particle "
-      << s.fluid.id[i] << " at [" << x.transpose() << "], speed " << s.fluid.v[i].norm() << " m/s)";
+    if (nonfinite || outside)
+      m << (nonfinite ? "non-finite position or velocity" : "a particle left the container by more than h");
+    else
+      m << "a particle faster than " << s.speed_limit << " m/s (" << speed_limit_factor
+        << " times the scene's speed scale sqrt(v0^2 + 2 |g| H))";
+    m << " (particle " << s.fluid.id[i] << " at [" << x.transpose() << "], speed " << s.fluid.v[i].norm() << " m/s)";
     return m.str();
   }
   return "";

@@ -156,6 +156,25 @@ std::vector<Vec<D>> sample_obstacle(const Box<D>& box, Real dx, int layers) {
   return out;
 }
 
+double scene_speed_scale(const Scenario& sc) {
+  double g2 = 0, v0 = 0, diag2 = 0;
+  for (double g : sc.gravity) g2 += g * g;
+  const double g = std::sqrt(g2);
+  double height = 0;  // the container's extent along gravity
+  for (size_t d = 0; d < sc.container.min.size(); ++d) {
+    const double extent = sc.container.max[d] - sc.container.min[d];
+    diag2 += extent * extent;
+    if (g > 0 && d < sc.gravity.size()) height += std::abs(sc.gravity[d]) / g * extent;
+  }
+  for (auto& f : sc.fluid) {
+    double v2 = 0;
+    for (double c : f.velocity) v2 += c * c;
+    v0 = std::max(v0, std::sqrt(v2));
+  }
+  const double scale = std::sqrt(v0 * v0 + 2 * g * height);
+  return scale > 0 ? scale : std::sqrt(diag2) / std::max(sc.t_end, 1e-9);
+}
+
 template <int D>
 State<D> build_state(const Scenario& sc) {
   SPH_CHECK(sc.dimension == D, "scenario dimension does not match the template");
@@ -214,6 +233,7 @@ State<D> build_state(const Scenario& sc) {
     }
   s.init_boundary();
   s.update_neighbours();
+  s.speed_limit = Real(speed_limit_factor * scene_speed_scale(sc));
   return s;
 }
 

@@ -68,6 +68,15 @@ template <int D>
 ParticleCounts count_particles(const Scenario& sc);
 ParticleCounts count_particles(const Scenario& sc);  // by sc.dimension
 
+// The scene's speed scale [m/s]: the largest initial speed of a fluid box plus the free fall
+// over the container's extent along gravity, sqrt(v0^2 + 2 |g| H); without gravity or motion, the
+// container's diagonal per simulated second of the run (so that it is never zero).
+double scene_speed_scale(const Scenario& sc);
+// A fluid particle faster than this many speed scales has diverged (State::speed_limit): an
+// inviscid fall from the container's top reaches one scale, a splash jet a few; a run whose
+// solver threw particles out at tens of scales is not a fluid any more.
+constexpr double speed_limit_factor = 10;
+
 // The whole initial state: fluid (jittered, obstacles cut out, ids in creation order), boundary
 // with volumes, constants, and the first neighbour lists. Throws InputError when no fluid
 // particle remains.

@@ -1,4 +1,5 @@
 #pragma once
+#include <limits>
 // The simulation state that every solver shares: constants, fluid particles (structure of
 // arrays, reordered by cell), static boundary particles with Akinci volumes, and the
 // start-of-step neighbour lists (fluid-fluid and fluid-boundary, compressed rows).
@@ -44,6 +45,10 @@ struct State {
   Vec<D> gravity = Vec<D>::Zero();
   Box<D> container;
   Index prototype_neighbours = 0;  // neighbours of a particle inside the full rest lattice
+  // A particle faster than this has diverged (position_divergence): speed_limit_factor times the
+  // scene's speed scale, the largest initial speed plus the free fall over the container's
+  // height, sqrt(v0^2 + 2 |g| H) (set by build_state; +inf when not set).
+  Real speed_limit = std::numeric_limits<Real>::infinity();
 
   FluidParticles<D> fluid;
   BoundaryParticles<D> boundary;

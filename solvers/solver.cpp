@@ -27,15 +27,17 @@ double since(Clock::time_point& t0) {
 }  // namespace
 
 template <int D>
+Real Solver<D>::uncapped_dt(const State<D>& s, const TimeStepRule& rule) const {
+  const Real vmax = max_speed(s);
+  const Real small = Real(1e-6);
+  const Real dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
+  return std::min(dt, dt_bound(s, vmax, rule));
+}
+
+template <int D>
 Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
   Real dt = rule.dt_fixed;
-  if (!rule.fixed) {
-    const Real vmax = max_speed(s);
-    const Real small = Real(1e-6);
-    dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
-    dt = std::min(dt, dt_bound(s, vmax, rule));
-    dt = Real(std::min(double(dt), m_dt_cap));
-  }
+  if (!rule.fixed) dt = Real(std::min(double(uncapped_dt(s, rule)), m_dt_cap));
   // The step to the next stop, in double: the state lands on it exactly (step()).
   return step_reaches_stop(s.t, dt, rule.t_stop) ? Real(rule.t_stop - s.t) : dt;
 }
@@ -80,11 +82,26 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   const bool may_reject = !rule.fixed && rule.max_rejections > 0;
   if (may_reject) m_p_saved.assign(s.fluid.p.begin(), s.fluid.p.end());
   int rejections = 0, rejected_iterations = 0;
+  // No try below 2^-max_rejections of the step the rule takes without rejection's cap: the
+  // rejections of one step and of the steps after it do not compound.
+  const double dt_floor = may_reject ? std::ldexp(double(uncapped_dt(s, rule)), -rule.max_rejections) : 0.0;
   while (true) {
     r.pressure = PressureReport{};
     solve_pressure(s, r.dt, r.pressure);
-    const bool failed = r.pressure.max_iterations_hit || r.pressure.compression_max > rule.reject_compression;
-    if (!may_reject || !failed || rejections >= rule.max_rejections) break;
+    // Failed: the iteration diverged, or the step carries the largest compression above the
+    // bound and it is the step's doing: the compression the step adds (predicted minus the
+    // start-of-step largest) is at least the excess, i.e. the state is within the bound and a
+    // shorter step can get back under it. A compression the state already has is not undone by a shorter step:
+    // repeating the solve would only shrink dt, and an incompressible solve removes the state's
+    // error within the step at a velocity that grows as dt shrinks (measured on dam_break_2d at
+    // 10,000 particles: the state sat at 5.0%, each step was halved six times, dt compounded
+    // down to 1e-10 s and the fluid exploded at 3e5 m/s). A slowly converging solve at
+    // max_iterations is kept (and counted in max_iterations_hit).
+    const double excess = r.pressure.compression_max - rule.reject_compression;
+    const double added = r.pressure.compression_max - r.density.max;
+    const bool failed = r.pressure.iteration_diverged ||
+                        (excess > 0 && added >= excess);
+    if (!may_reject || !failed || rejections >= rule.max_rejections || 0.5 * double(r.dt) < dt_floor * (1 - 1e-6)) break;
     ++rejections;
     rejected_iterations += r.pressure.iterations;
     std::copy(m_p_saved.begin(), m_p_saved.end(), s.fluid.p.begin());

@@ -30,9 +30,10 @@ struct TimeStepRule {
   // stop_merge_fraction of the step (stretched by at most that fraction), so that no sliver
   // of a step is left over. Must lie after the state's time.
   double t_stop = std::numeric_limits<double>::infinity();
-  // Step rejection (iterative solvers): a step whose pressure solve fails (it stops at
-  // max_iterations above its tolerance, or its largest predicted compression exceeds
-  // reject_compression) is solved again at half the step, up to max_rejections times; after a
+  // Step rejection (iterative solvers): a step whose pressure solve fails (its iteration
+  // diverged at max_iterations, or the step carries the largest predicted compression over
+  // reject_compression from a state within it) is solved again at half the step, up to
+  // max_rejections times and never below 2^-max_rejections of the uncapped step; after a
   // rejection the next steps are capped at the accepted step, the cap growing by dt_growth per
   // step [IAGT10: PCISPH's density-error-driven step, reverted and repeated when too large].
   int max_rejections = 6;
@@ -52,6 +53,9 @@ struct PressureReport {
   int iterations = 0;          // 0 for non-iterative solvers
   double solver_error = 0;     // the solver's own residual at its stop
   bool max_iterations_hit = false;
+  // Stopped at max_iterations with the stop rule's error above its first iteration's: the
+  // iteration diverged (it did not merely converge slowly).
+  bool iteration_diverged = false;
   double divergence_fraction = -1;  // pcisph_splash: fraction whose error came from e_div (<0: n/a)
   // dfsph's divergence solve (before its density solve): iterations (<0: no such solve), its
   // residual at the stop, and whether it stopped at its max_iterations above the tolerance.
@@ -100,6 +104,8 @@ class Solver {
   virtual std::string name() const = 0;
   // The dt this solver would take for the state's current velocities (for `sphbench check`).
   Real choose_dt(const State<D>& s, const TimeStepRule& rule) const;
+  // The adaptive step without step rejection's cap: min(dt_max, cfl dx / v_max, the solver's bound).
+  Real uncapped_dt(const State<D>& s, const TimeStepRule& rule) const;
   // The cap on dt that step rejection left (+inf when none).
   double dt_cap() const { return m_dt_cap; }
 

@@ -215,6 +215,41 @@ TEST(Metrics, Energies) {
   EXPECT_NEAR(potential_energy(s), 0.25 * 9.81 * (1 + 2 - 0.5), 1e-5);  // -m g.x, zero at the origin
 }
 
+// The speed scale of a scene: sqrt(v0^2 + 2 |g| H), H the container's extent along gravity; the
+// container's diagonal per second of the run where nothing falls or moves.
+TEST(Metrics, SceneSpeedScale) {
+  Scenario sc;
+  sc.container.min = {0, 0, 0};
+  sc.container.max = {4, 2, 1};
+  sc.gravity = {0, -9.81, 0};
+  BoxSpec f;
+  f.min = {0, 0, 0};
+  f.max = {1, 1, 1};
+  f.velocity = {0, -3, 4};  // 5 m/s
+  sc.fluid = {f, f};
+  sc.fluid[0].velocity = {1, 0, 0};
+  EXPECT_NEAR(scene_speed_scale(sc), std::sqrt(25 + 2 * 9.81 * 2), 1e-12);
+  sc.gravity = {3, 0, -4};  // |g| = 5 along (0.6, 0, -0.8): H = 0.6 * 4 + 0.8 * 1
+  EXPECT_NEAR(scene_speed_scale(sc), std::sqrt(25 + 2 * 5 * (0.6 * 4 + 0.8 * 1)), 1e-12);
+  sc.gravity = {0, 0, 0};
+  sc.fluid[1].velocity = {0, 0, 0};
+  sc.fluid[0].velocity = {0, 0, 0};
+  sc.t_end = 2;
+  EXPECT_NEAR(scene_speed_scale(sc), std::sqrt(16.0 + 4 + 1) / 2, 1e-12);
+  // build_state sets the limit at speed_limit_factor scales.
+  sc.gravity = {0, -9.81};
+  sc.container.min = {0, 0};
+  sc.container.max = {1, 2};
+  f.min = {0, 0};
+  f.max = {1, 1};
+  f.velocity = {0, 0};
+  sc.fluid = {f};
+  sc.dimension = 2;
+  sc.particles = 200;
+  const State<2> s = build_state<2>(sc);
+  EXPECT_NEAR(double(s.speed_limit), speed_limit_factor * std::sqrt(2 * 9.81 * 2), 1e-4);
+}
+
 TEST(Metrics, DivergenceTests) {
   State<2> s;
   s.h = Real(0.1);
@@ -231,6 +266,17 @@ TEST(Metrics, DivergenceTests) {
   s.fluid.v[0][1] = 0;
   s.fluid.x[0][0] = std::numeric_limits<Real>::infinity();
   EXPECT_NE(position_divergence(s), "");
+  s.fluid.x[0][0] = Real(0.5);
+  EXPECT_EQ(position_divergence(s), "");
+
+  // A particle faster than the speed limit has diverged, one at it has not.
+  s.speed_limit = Real(40);
+  s.fluid.v[1] = Vec<2>(Real(24), Real(-32));  // |v| = 40
+  EXPECT_EQ(position_divergence(s), "");
+  s.fluid.v[1] = Vec<2>(Real(24), Real(-32.1));
+  const std::string fast = position_divergence(s);
+  EXPECT_NE(fast.find("faster than 40 m/s"), std::string::npos) << fast;
+  s.fluid.v[1].setZero();
 
   DensityErrors e;
   e.max = 0.5;
