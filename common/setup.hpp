@@ -75,7 +75,7 @@ double scene_speed_scale(const Scenario& sc);
 // A fluid particle faster than this many speed scales has diverged (State::speed_limit): an
 // inviscid fall from the container's top reaches one scale, a splash jet a few; a run whose
 // solver threw particles out at tens of scales is not a fluid any more.
-constexpr double speed_limit_factor = 10;
+constexpr double speed_limit_factor = 20;
 
 // The whole initial state: fluid (jittered, obstacles cut out, ids in creation order), boundary
 // with volumes, constants, and the first neighbour lists. Throws InputError when no fluid
