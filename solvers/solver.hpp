@@ -53,9 +53,9 @@ struct PressureReport {
   int iterations = 0;          // 0 for non-iterative solvers
   double solver_error = 0;     // the solver's own residual at its stop
   bool max_iterations_hit = false;
-  // Stopped at max_iterations with the stop rule's error above its first iteration's: the
-  // iteration diverged (it did not merely converge slowly).
-  bool iteration_diverged = false;
+  // Stopped at max_iterations with the stop rule's error above twice its tolerance: the solve
+  // failed (a near miss, e.g. an iteration stalled just above its tolerance, did not).
+  bool solve_failed = false;
   double divergence_fraction = -1;  // pcisph_splash: fraction whose error came from e_div (<0: n/a)
   // dfsph's divergence solve (before its density solve): iterations (<0: no such solve), its
   // residual at the stop, and whether it stopped at its max_iterations above the tolerance.
