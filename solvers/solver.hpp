@@ -30,8 +30,8 @@ struct TimeStepRule {
   // stop_merge_fraction of the step (stretched by at most that fraction), so that no sliver
   // of a step is left over. Must lie after the state's time.
   double t_stop = std::numeric_limits<double>::infinity();
-  // Step rejection (iterative solvers): a step whose pressure solve fails (its iteration
-  // diverged at max_iterations, or the step carries the largest predicted compression over
+  // Step rejection (iterative solvers): a step whose pressure solve fails (it stopped at
+  // max_iterations more than twice its tolerance away, or the step carries the largest predicted compression over
   // reject_compression from a state within it) is solved again at half the step, up to
   // max_rejections times and never below 2^-max_rejections of the uncapped step; after a
   // rejection the next steps are capped at the accepted step, the cap growing by dt_growth per
