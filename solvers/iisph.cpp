@@ -88,7 +88,7 @@ class Iisph final : public Solver<D> {
     report.iterations = o.iterations;
     report.solver_error = o.error;
     report.max_iterations_hit = o.max_iterations_hit;
-    report.solve_failed = o.failed;
+    report.iteration_diverged = o.max_iterations_hit && o.error > o.first_error;
     report.compression_max = o.last.max;
   }
 

@@ -39,9 +39,7 @@ struct IterationOutcome {
   int iterations = 0;
   double error = 0;            // the stop rule's error at the last iteration
   IterationError last;         // both measures at the last iteration
-  // Stopped at max_iterations more than twice the tolerance away: the solve failed (a near miss,
-  // a stalled iteration just above the tolerance, did not).
-  bool failed = false;
+  double first_error = 0;      // the stop rule's error at the first iteration
   bool max_iterations_hit = false;  // stopped at max_iterations with the error above the tolerance
 };
 
@@ -54,12 +52,12 @@ IterationOutcome iterate(const IterationControl& c, Step&& step, Finish&& finish
     o.last = step();
     ++o.iterations;
     o.error = c.of(o.last);
+    if (o.iterations == 1) o.first_error = o.error;
     const bool converged = o.iterations >= c.min_iterations && o.error <= c.tolerance;
     const bool last = converged || o.iterations >= c.max_iterations;
     finish(last);
     if (last) {
       o.max_iterations_hit = !(o.error <= c.tolerance);
-      o.failed = !(o.error <= 2 * c.tolerance);
       return o;
     }
   }

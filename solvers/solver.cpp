@@ -88,20 +88,18 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   while (true) {
     r.pressure = PressureReport{};
     solve_pressure(s, r.dt, r.pressure);
-    // Failed: the solve stopped at max_iterations more than twice its tolerance away, or the
-    // step carries the largest compression above the bound and it is the step's doing: the
-    // compression the step adds (predicted minus the start-of-step largest) is at least the
-    // excess, i.e. the state is within the bound and a shorter step can get back under it. A
-    // compression the state already has is not undone by a shorter step:
+    // Failed: the iteration diverged, or the step carries the largest compression above the
+    // bound and it is the step's doing: the compression the step adds (predicted minus the
+    // start-of-step largest) is at least the excess, i.e. the state is within the bound and a
+    // shorter step can get back under it. A compression the state already has is not undone by a shorter step:
     // repeating the solve would only shrink dt, and an incompressible solve removes the state's
     // error within the step at a velocity that grows as dt shrinks (measured on dam_break_2d at
     // 10,000 particles: the state sat at 5.0%, each step was halved six times, dt compounded
-    // down to 1e-10 s and the fluid exploded at 3e5 m/s). A near miss at max_iterations (iisph
-    // stalls at 0.108% against 0.1% in hydrostatic_2d's first steps) is kept and counted in
-    // max_iterations_hit: halving it took dt to the floor and threw particles at 35 m/s.
+    // down to 1e-10 s and the fluid exploded at 3e5 m/s). A slowly converging solve at
+    // max_iterations is kept (and counted in max_iterations_hit).
     const double excess = r.pressure.compression_max - rule.reject_compression;
     const double added = r.pressure.compression_max - r.density.max;
-    const bool failed = r.pressure.solve_failed ||
+    const bool failed = r.pressure.iteration_diverged ||
                         (excess > 0 && added >= excess);
     if (!may_reject || !failed || rejections >= rule.max_rejections || 0.5 * double(r.dt) < dt_floor * (1 - 1e-6)) break;
     ++rejections;

@@ -30,8 +30,8 @@ struct TimeStepRule {
   // stop_merge_fraction of the step (stretched by at most that fraction), so that no sliver
   // of a step is left over. Must lie after the state's time.
   double t_stop = std::numeric_limits<double>::infinity();
-  // Step rejection (iterative solvers): a step whose pressure solve fails (it stopped at
-  // max_iterations more than twice its tolerance away, or the step carries the largest predicted compression over
+  // Step rejection (iterative solvers): a step whose pressure solve fails (its iteration
+  // diverged at max_iterations, or the step carries the largest predicted compression over
   // reject_compression from a state within it) is solved again at half the step, up to
   // max_rejections times and never below 2^-max_rejections of the uncapped step; after a
   // rejection the next steps are capped at the accepted step, the cap growing by dt_growth per
@@ -53,9 +53,9 @@ struct PressureReport {
   int iterations = 0;          // 0 for non-iterative solvers
   double solver_error = 0;     // the solver's own residual at its stop
   bool max_iterations_hit = false;
-  // Stopped at max_iterations with the stop rule's error above twice its tolerance: the solve
-  // failed (a near miss, e.g. an iteration stalled just above its tolerance, did not).
-  bool solve_failed = false;
+  // Stopped at max_iterations with the stop rule's error above its first iteration's: the
+  // iteration diverged (it did not merely converge slowly).
+  bool iteration_diverged = false;
   double divergence_fraction = -1;  // pcisph_splash: fraction whose error came from e_div (<0: n/a)
   // dfsph's divergence solve (before its density solve): iterations (<0: no such solve), its
   // residual at the stop, and whether it stopped at its max_iterations above the tolerance.

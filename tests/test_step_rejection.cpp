@@ -135,7 +135,7 @@ TEST(StepRejection, DivergingIterationIsRepeatedSlowOneKept) {
     ScriptedSolver solver([&](Real, int call, double) {
       PressureReport p = predicts(0.0, 100);
       p.max_iterations_hit = call == 0;
-      p.solve_failed = diverging && call == 0;
+      p.iteration_diverged = diverging && call == 0;
       return p;
     });
     const StepResult r = solver.step(s, rule(), nullptr);
@@ -152,7 +152,7 @@ TEST(StepRejection, RejectionsDoNotCompound) {
   State<2> s = tank();
   ScriptedSolver solver([&](Real, int, double) {
     PressureReport p = predicts(0.0, 100);
-    p.max_iterations_hit = p.solve_failed = true;
+    p.max_iterations_hit = p.iteration_diverged = true;
     return p;
   });
   TimeStepRule r = rule();
