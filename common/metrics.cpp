@@ -100,11 +100,12 @@ template <int D>
 std::string position_divergence(const State<D>& s) {
   const Index n = s.fluid.size();
   const Real limit = s.h;
+  const Real speed2 = s.speed_limit * s.speed_limit;  // +inf when no limit
   const double bad = parallel_max(n, [&](Index i) {
     const Vec<D>& x = s.fluid.x[i];
     const Vec<D>& v = s.fluid.v[i];
     if (!x.allFinite() || !v.allFinite()) return 2.0;
-    return s.container.outside_by(x) > limit || v.norm() > s.speed_limit ? 1.0 : 0.0;
+    return s.container.outside_by(x) > limit || v.squaredNorm() > speed2 ? 1.0 : 0.0;
   });
   if (bad < 1.0) return "";
   // Name the first offending particle (lowest slot), for the record.
@@ -112,7 +113,7 @@ std::string position_divergence(const State<D>& s) {
     const Vec<D>& x = s.fluid.x[i];
     const bool nonfinite = !x.allFinite() || !s.fluid.v[i].allFinite();
     const bool outside = !nonfinite && s.container.outside_by(x) > limit;
-    if (!nonfinite && !outside && s.fluid.v[i].norm() <= s.speed_limit) continue;
+    if (!nonfinite && !outside && s.fluid.v[i].squaredNorm() <= speed2) continue;
     std::ostringstream m;
     if (nonfinite || outside)
       m << (nonfinite ? "non-finite position or velocity" : "a particle left the container by more than h");

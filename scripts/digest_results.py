@@ -14,7 +14,8 @@ import json
 import os
 import sys
 
-RESULT_SCHEMA = "sphbench.result/1"
+from sphbench_report.load import RESULT_SCHEMA
+from sphbench_report.text import write
 
 
 def fail(message):
@@ -22,12 +23,8 @@ def fail(message):
     sys.exit(2)
 
 
-def write_atomic(path, doc):
-    tmp = f"{path}.tmp.{os.getpid()}"
-    with open(tmp, "w") as f:
-        json.dump(doc, f, separators=(",", ":"))
-        f.write("\n")
-    os.replace(tmp, path)
+def write_json(path, doc):
+    write(path, json.dumps(doc, separators=(",", ":")) + "\n")
 
 
 def main(argv):
@@ -59,10 +56,10 @@ def main(argv):
         fail(f"{src}: no sphbench results and no matrix.json")
     os.makedirs(dst, exist_ok=True)
     for name, doc in cells:
-        write_atomic(os.path.join(dst, name), doc)
+        write_json(os.path.join(dst, name), doc)
     if os.path.isfile(index):
         with open(index) as f:
-            write_atomic(os.path.join(dst, "matrix.json"), json.load(f))
+            write_json(os.path.join(dst, "matrix.json"), json.load(f))
     print(f"digest_results: {len(cells)} results from {src} to {dst}")
     return 0
 

@@ -148,7 +148,7 @@ class Dfsph final : public Solver<D> {
     report.iterations = o.iterations;
     report.solver_error = o.error;
     report.max_iterations_hit = o.max_iterations_hit;
-    report.iteration_diverged = o.max_iterations_hit && o.error > o.first_error;
+    report.iteration_diverged = o.diverged;
     report.compression_max = o.last.max;
   }
 

@@ -39,8 +39,8 @@ struct IterationOutcome {
   int iterations = 0;
   double error = 0;            // the stop rule's error at the last iteration
   IterationError last;         // both measures at the last iteration
-  double first_error = 0;      // the stop rule's error at the first iteration
   bool max_iterations_hit = false;  // stopped at max_iterations with the error above the tolerance
+  bool diverged = false;  // max_iterations_hit, and the error above the first iteration's
 };
 
 // Runs step() (returns the iteration's IterationError), then finish(last), until the stop rule
@@ -48,16 +48,18 @@ struct IterationOutcome {
 template <class Step, class Finish>
 IterationOutcome iterate(const IterationControl& c, Step&& step, Finish&& finish) {
   IterationOutcome o;
+  double first_error = 0;
   while (true) {
     o.last = step();
     ++o.iterations;
     o.error = c.of(o.last);
-    if (o.iterations == 1) o.first_error = o.error;
+    if (o.iterations == 1) first_error = o.error;
     const bool converged = o.iterations >= c.min_iterations && o.error <= c.tolerance;
     const bool last = converged || o.iterations >= c.max_iterations;
     finish(last);
     if (last) {
       o.max_iterations_hit = !(o.error <= c.tolerance);
+      o.diverged = o.max_iterations_hit && o.error > first_error;
       return o;
     }
   }

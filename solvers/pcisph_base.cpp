@@ -107,7 +107,7 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
   report.iterations = o.iterations;
   report.solver_error = o.error;
   report.max_iterations_hit = o.max_iterations_hit;
-  report.iteration_diverged = o.max_iterations_hit && o.error > o.first_error;
+  report.iteration_diverged = o.diverged;
   report.compression_max = o.last.max;
 }
 

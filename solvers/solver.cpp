@@ -35,11 +35,15 @@ Real Solver<D>::uncapped_dt(const State<D>& s, const TimeStepRule& rule) const {
 }
 
 template <int D>
-Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
-  Real dt = rule.dt_fixed;
-  if (!rule.fixed) dt = Real(std::min(double(uncapped_dt(s, rule)), m_dt_cap));
+Real Solver<D>::capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const {
+  const Real dt = rule.fixed ? rule.dt_fixed : Real(std::min(double(free_dt), m_dt_cap));
   // The step to the next stop, in double: the state lands on it exactly (step()).
   return step_reaches_stop(s.t, dt, rule.t_stop) ? Real(rule.t_stop - s.t) : dt;
+}
+
+template <int D>
+Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
+  return capped_dt(rule.fixed ? rule.dt_fixed : uncapped_dt(s, rule), s, rule);
 }
 
 template <int D>
@@ -73,7 +77,9 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   m_a_other.resize(size_t(n));
   m_a_pressure.resize(size_t(n));
   non_pressure_acceleration(s, m_grad, m_a_other.data());
-  r.dt = choose_dt(s, rule);
+  // The adaptive step before rejection's cap: the step's dt, and the floor of its rejections.
+  const Real free_dt = rule.fixed ? rule.dt_fixed : uncapped_dt(s, rule);
+  r.dt = capped_dt(free_dt, s, rule);
   r.seconds.non_pressure += since(t0);
 
   // Step rejection (adaptive steps only): a failed solve is repeated at half the step from the
@@ -84,7 +90,7 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   int rejections = 0, rejected_iterations = 0;
   // No try below 2^-max_rejections of the step the rule takes without rejection's cap: the
   // rejections of one step and of the steps after it do not compound.
-  const double dt_floor = may_reject ? std::ldexp(double(uncapped_dt(s, rule)), -rule.max_rejections) : 0.0;
+  const double dt_floor = may_reject ? std::ldexp(double(free_dt), -rule.max_rejections) : 0.0;
   while (true) {
     r.pressure = PressureReport{};
     solve_pressure(s, r.dt, r.pressure);

@@ -125,6 +125,9 @@ class Solver {
   std::vector<Real> m_pass_scratch;  // p / rho^2 per particle, for the pressure-force pass
 
  private:
+  // free_dt (uncapped_dt, or the fixed step) under rejection's cap, shortened to the next stop.
+  Real capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const;
+
   double m_dt_cap = std::numeric_limits<double>::infinity();
   std::vector<Real> m_p_saved;  // the pressure before a solve, restored when it is rejected
 };

@@ -12,7 +12,6 @@
 #include "common/metrics.hpp"
 #include "common/scenario.hpp"
 #include "common/setup.hpp"
-#include "common/sph_passes.hpp"
 #include "solvers/solver.hpp"
 
 using namespace sph;
