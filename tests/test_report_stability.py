@@ -10,7 +10,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report_fixture as fx  # noqa: E402
 import report_study_fixture as sfx  # noqa: E402
 from report_fixture import load, read_csv  # noqa: E402
-from sphbench_report.stability import largest_stable  # noqa: E402
+from sphbench_report.stability import largest_stable, largest_stable_text  # noqa: E402
 
 
 def tearDownModule():
@@ -30,6 +30,34 @@ class StabilityRuleTest(unittest.TestCase):
         self.assertIsNone(largest_stable(cfls, dict(zip(cfls, ["diverged", "ok", "ok", "ok"]))))
         self.assertEqual(largest_stable(cfls, dict(zip(cfls, ["ok"] * 4))), 0.8)
         self.assertEqual(largest_stable(cfls, dict(zip(cfls, ["ok", "none", "ok", "ok"]))), 0.1)
+
+    def test_partial_results_are_not_read_as_a_divergence(self):
+        """A matrix still running (or with failed runs): nothing run at the smallest CFL number is
+        unknown, not '< smallest'; an answer that rests on missing runs says it is provisional."""
+        class Cell:
+            def __init__(self, status):
+                self.status = status
+
+        def row(*per_cfl):
+            cells = {x: [Cell(st) for st in sts] for x, sts in zip(cfls, per_cfl)}
+            states = {}
+            for x, cs in cells.items():
+                ran = [c for c in cs if c.status in ("ok", "diverged")]
+                ok = sum(c.status == "ok" for c in ran)
+                states[x] = "none" if not ran else "ok" if ok == len(ran) else "diverged" if ok == 0 else "mixed"
+            return {"cells": cells, "states": states, "largest_stable": largest_stable(cfls, states)}
+
+        cfls = [0.1, 0.2, 0.4]
+        done, gone = ("ok",) * 3, ("missing",) * 3
+        self.assertEqual(largest_stable_text(cfls, row(gone, gone, gone)), "–")
+        self.assertEqual(largest_stable_text(cfls, row(("diverged", "missing", "missing"), gone, gone)), "< 0.1")
+        self.assertEqual(largest_stable_text(cfls, row(done, done, done)), "0.4 (all)")
+        self.assertEqual(largest_stable_text(cfls, row(done, ("ok", "diverged", "ok"), done)), "0.1")
+        # 0.2 is settled by its diverged seed, whatever its missing one does
+        self.assertEqual(largest_stable_text(cfls, row(done, ("diverged", "missing", "missing"), gone)), "0.1")
+        self.assertEqual(largest_stable_text(cfls, row(done, gone, gone)), "0.1 (provisional: 3 runs missing)")
+        self.assertEqual(largest_stable_text(cfls, row(("ok", "ok", "failed"), done, ("diverged",) * 3)),
+                         "0.2 (provisional: 1 run missing)")
 
 
 class StabilityTest(unittest.TestCase):

@@ -53,6 +53,11 @@ def build_stability(cells):
     return out
 
 
+def not_run(cells):
+    """How many of a map cell's runs did not run (failed or missing): they say nothing yet."""
+    return sum(c.status not in ("ok", "diverged") for c in cells)
+
+
 def largest_stable(cfls, states):
     """The largest CFL number at which every seed ran to the end, as did every seed at every
     smaller one; None when the smallest already failed. A CFL without runs (failed, missing)
@@ -65,15 +70,35 @@ def largest_stable(cfls, states):
     return best
 
 
+def largest_stable_text(cfls, row):
+    """The table's entry: the largest stable CFL number; '< smallest' when the smallest diverged;
+    '–' when nothing ran at the smallest (nothing is known). Provisional (a matrix still running,
+    or runs that failed) when a run is missing at a CFL number the answer rests on: every one up to
+    it, and the next when nothing ran there (a seed that diverged at the next settles it)."""
+    states, best = row["states"], row["largest_stable"]
+    if not cfls or states[cfls[0]] == "none":
+        return "–"
+    text = f"< {cfls[0]:g}" if best is None else f"{best:g}" + (" (all)" if best == cfls[-1] else "")
+    held = [] if best is None else cfls[:cfls.index(best) + 1]
+    rest_on = held + [x for x in cfls[len(held):len(held) + 1] if states[x] == "none"]
+    missing = sum(not_run(row["cells"].get(x, [])) for x in rest_on)
+    if missing:
+        text += f" (provisional: {missing} run{'s' if missing > 1 else ''} missing)"
+    return text
+
+
 def annotation(cells):
     """The map cell's text: the earliest time of divergence, and how many seeds diverged."""
     ts = sorted(t for t in (divergence_time(c) for c in cells) if t is not None)
     ran = [c for c in cells if c.status in ("ok", "diverged")]
+    missing = not_run(cells)
     if not ts:
-        return "" if ran else "–"
+        return ("" if not missing else f"{len(ran)}/{len(cells)} ran") if ran else "–"
     text = f"{ts[0]:.2g}s"
     if len(ts) < len(ran) or len(ran) > 1:
         text += f"\n{len(ts)}/{len(ran)}"
+    if missing:
+        text += f"\n{len(ran)}/{len(cells)} ran"
     return text
 
 
@@ -124,7 +149,9 @@ def stability_markdown(scenes):
              "Per scene: each solver over the CFL numbers of the `time.cfl` axis. Map cell: ok (every seed ran to "
              "the end), diverged (with the earliest time of divergence), or k/n seeds diverged; – no run (failed "
              "or missing). The largest stable CFL number is the largest at which every seed ran to the end, as "
-             "did every seed at every smaller one (< the smallest: it diverged there already).", ""]
+             "did every seed at every smaller one (< the smallest: it diverged there already; – nothing ran at the "
+             "smallest). \"provisional\": runs it rests on are missing (a matrix still running, or failed runs); "
+             "\"k of n ran\": the map cell's seeds that have a result.", ""]
     if not scenes:
         return "\n".join(lines + ["No results with a CFL number.", ""])
     all_rows = []
@@ -139,12 +166,7 @@ def stability_markdown(scenes):
         vals = []
         for sc in scenes:
             r = next((r for r in sc["rows"] if r["label"] == label), None)
-            if r is None:
-                vals.append("–")
-            elif r["largest_stable"] is None:
-                vals.append(f"< {sc['cfls'][0]:g}")
-            else:
-                vals.append(f"{r['largest_stable']:g}" + (" (all)" if r["largest_stable"] == sc["cfls"][-1] else ""))
+            vals.append("–" if r is None else largest_stable_text(sc["cfls"], r))
         lines.append(f"| {md_escape(label)} | " + " | ".join(vals) + " |")
     lines.append("")
     for sc in scenes:
@@ -158,6 +180,8 @@ def stability_markdown(scenes):
                 cs = r["cells"].get(x, [])
                 st = r["states"][x]
                 text = {"ok": "ok", "none": "–"}.get(st) or annotation(cs).replace("\n", ", ")
+                if st == "ok" and not_run(cs):
+                    text += f" ({len(cs) - not_run(cs)} of {len(cs)} ran)"
                 vals.append(text)
                 for c in cs:
                     if c.status != "ok":
@@ -175,7 +199,7 @@ def stability_csv(scenes):
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
     w.writerow(["scenario", "scene", "solver", "row", "cfl", "state", "n", "diverged", "t_diverged", "largest_stable",
-                "cells", "reasons"])
+                "cells", "reasons", "not_run"])
     for sc in scenes:
         for r in sc["rows"]:
             for x in sc["cfls"]:
@@ -184,7 +208,7 @@ def stability_csv(scenes):
                 w.writerow([sc["key"][0], sc["label"], r["solver"], r["label"], x, r["states"][x], len(cs), len(ts),
                             " ".join(repr(t) for t in ts if t is not None),
                             "" if r["largest_stable"] is None else r["largest_stable"], " ".join(c.id for c in cs),
-                            json.dumps([c.reason for c in cs if c.status != "ok"])])
+                            json.dumps([c.reason for c in cs if c.status != "ok"]), not_run(cs)])
     return out.getvalue()
 
 
