@@ -10,7 +10,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report_fixture as fx  # noqa: E402
 import report_study_fixture as sfx  # noqa: E402
 from report_fixture import load, read_csv  # noqa: E402
-from sphbench_report.stability import largest_stable, largest_stable_text  # noqa: E402
+from sphbench_report.stability import largest_stable, largest_stable_text, state_of  # noqa: E402
 
 
 def tearDownModule():
@@ -40,11 +40,7 @@ class StabilityRuleTest(unittest.TestCase):
 
         def row(*per_cfl):
             cells = {x: [Cell(st) for st in sts] for x, sts in zip(cfls, per_cfl)}
-            states = {}
-            for x, cs in cells.items():
-                ran = [c for c in cs if c.status in ("ok", "diverged")]
-                ok = sum(c.status == "ok" for c in ran)
-                states[x] = "none" if not ran else "ok" if ok == len(ran) else "diverged" if ok == 0 else "mixed"
+            states = {x: state_of(cs) for x, cs in cells.items()}
             return {"cells": cells, "states": states, "largest_stable": largest_stable(cfls, states)}
 
         cfls = [0.1, 0.2, 0.4]

@@ -22,10 +22,15 @@ def cfl_of(cell):
     return float(t) if isinstance(t, (int, float)) and not isinstance(t, bool) else None
 
 
+def ran_of(cells):
+    """The runs that ran to an outcome (ok or diverged); a failed or missing run says nothing."""
+    return [c for c in cells if c.status in ("ok", "diverged")]
+
+
 def state_of(cells):
     """'ok', 'diverged', 'mixed' or 'none' of the seeds of one map cell (a run that failed or is
     missing says nothing about stability)."""
-    ran = [c for c in cells if c.status in ("ok", "diverged")]
+    ran = ran_of(cells)
     if not ran:
         return "none"
     ok = sum(c.status == "ok" for c in ran)
@@ -55,7 +60,7 @@ def build_stability(cells):
 
 def not_run(cells):
     """How many of a map cell's runs did not run (failed or missing): they say nothing yet."""
-    return sum(c.status not in ("ok", "diverged") for c in cells)
+    return len(cells) - len(ran_of(cells))
 
 
 def largest_stable(cfls, states):
@@ -90,8 +95,8 @@ def largest_stable_text(cfls, row):
 def annotation(cells):
     """The map cell's text: the earliest time of divergence, and how many seeds diverged."""
     ts = sorted(t for t in (divergence_time(c) for c in cells) if t is not None)
-    ran = [c for c in cells if c.status in ("ok", "diverged")]
-    missing = not_run(cells)
+    ran = ran_of(cells)
+    missing = len(cells) - len(ran)
     if not ts:
         return ("" if not missing else f"{len(ran)}/{len(cells)} ran") if ran else "–"
     text = f"{ts[0]:.2g}s"
@@ -181,7 +186,7 @@ def stability_markdown(scenes):
                 st = r["states"][x]
                 text = {"ok": "ok", "none": "–"}.get(st) or annotation(cs).replace("\n", ", ")
                 if st == "ok" and not_run(cs):
-                    text += f" ({len(cs) - not_run(cs)} of {len(cs)} ran)"
+                    text += f" ({len(ran_of(cs))} of {len(cs)} ran)"
                 vals.append(text)
                 for c in cs:
                     if c.status != "ok":
