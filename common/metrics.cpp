@@ -101,19 +101,22 @@ std::string position_divergence(const State<D>& s) {
   const Index n = s.fluid.size();
   const Real limit = s.h;
   const Real speed2 = s.speed_limit * s.speed_limit;  // +inf when no limit
-  const double bad = parallel_max(n, [&](Index i) {
+  // 2: non-finite position or velocity, 1: out of the container by more than h or past the
+  // speed limit, 0: fine.
+  const auto offence = [&](Index i) {
     const Vec<D>& x = s.fluid.x[i];
     const Vec<D>& v = s.fluid.v[i];
     if (!x.allFinite() || !v.allFinite()) return 2.0;
     return s.container.outside_by(x) > limit || v.squaredNorm() > speed2 ? 1.0 : 0.0;
-  });
-  if (bad < 1.0) return "";
+  };
+  if (parallel_max(n, offence) < 1.0) return "";
   // Name the first offending particle (lowest slot), for the record.
   for (Index i = 0; i < n; ++i) {
+    const double o = offence(i);
+    if (o < 1.0) continue;
     const Vec<D>& x = s.fluid.x[i];
-    const bool nonfinite = !x.allFinite() || !s.fluid.v[i].allFinite();
+    const bool nonfinite = o == 2.0;
     const bool outside = !nonfinite && s.container.outside_by(x) > limit;
-    if (!nonfinite && !outside && s.fluid.v[i].squaredNorm() <= speed2) continue;
     std::ostringstream m;
     if (nonfinite || outside)
       m << (nonfinite ? "non-finite position or velocity" : "a particle left the container by more than h");

@@ -28,6 +28,7 @@ double since(Clock::time_point& t0) {
 
 template <int D>
 Real Solver<D>::uncapped_dt(const State<D>& s, const TimeStepRule& rule) const {
+  if (rule.fixed) return rule.dt_fixed;
   const Real vmax = max_speed(s);
   const Real small = Real(1e-6);
   const Real dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
@@ -36,14 +37,14 @@ Real Solver<D>::uncapped_dt(const State<D>& s, const TimeStepRule& rule) const {
 
 template <int D>
 Real Solver<D>::capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const {
-  const Real dt = rule.fixed ? rule.dt_fixed : Real(std::min(double(free_dt), m_dt_cap));
+  const Real dt = rule.fixed ? free_dt : Real(std::min(double(free_dt), m_dt_cap));
   // The step to the next stop, in double: the state lands on it exactly (step()).
   return step_reaches_stop(s.t, dt, rule.t_stop) ? Real(rule.t_stop - s.t) : dt;
 }
 
 template <int D>
 Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
-  return capped_dt(rule.fixed ? rule.dt_fixed : uncapped_dt(s, rule), s, rule);
+  return capped_dt(uncapped_dt(s, rule), s, rule);
 }
 
 template <int D>
@@ -77,8 +78,8 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   m_a_other.resize(size_t(n));
   m_a_pressure.resize(size_t(n));
   non_pressure_acceleration(s, m_grad, m_a_other.data());
-  // The adaptive step before rejection's cap: the step's dt, and the floor of its rejections.
-  const Real free_dt = rule.fixed ? rule.dt_fixed : uncapped_dt(s, rule);
+  // The step before rejection's cap: the step's dt, and the floor of its rejections.
+  const Real free_dt = uncapped_dt(s, rule);
   r.dt = capped_dt(free_dt, s, rule);
   r.seconds.non_pressure += since(t0);
 

@@ -104,7 +104,8 @@ class Solver {
   virtual std::string name() const = 0;
   // The dt this solver would take for the state's current velocities (for `sphbench check`).
   Real choose_dt(const State<D>& s, const TimeStepRule& rule) const;
-  // The adaptive step without step rejection's cap: min(dt_max, cfl dx / v_max, the solver's bound).
+  // The step without step rejection's cap: the fixed step, or (adaptive) min(dt_max, cfl dx / v_max,
+  // the solver's bound).
   Real uncapped_dt(const State<D>& s, const TimeStepRule& rule) const;
   // The cap on dt that step rejection left (+inf when none).
   double dt_cap() const { return m_dt_cap; }
@@ -125,7 +126,7 @@ class Solver {
   std::vector<Real> m_pass_scratch;  // p / rho^2 per particle, for the pressure-force pass
 
  private:
-  // free_dt (uncapped_dt, or the fixed step) under rejection's cap, shortened to the next stop.
+  // free_dt (uncapped_dt) under rejection's cap (adaptive steps only), shortened to the next stop.
   Real capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const;
 
   double m_dt_cap = std::numeric_limits<double>::infinity();

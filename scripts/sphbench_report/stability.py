@@ -96,7 +96,7 @@ def annotation(cells):
     """The map cell's text: the earliest time of divergence, and how many seeds diverged."""
     ts = sorted(t for t in (divergence_time(c) for c in cells) if t is not None)
     ran = ran_of(cells)
-    missing = len(cells) - len(ran)
+    missing = not_run(cells)
     if not ts:
         return ("" if not missing else f"{len(ran)}/{len(cells)} ran") if ran else "–"
     text = f"{ts[0]:.2g}s"
