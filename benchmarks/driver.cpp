@@ -79,6 +79,41 @@ class Recorder final : public StepObserver<D> {
 
 double safe_div(double a, double b) { return b > 0 ? a / b : 0.0; }
 
+// The mechanical-energy check of a closed container with static walls, where kinetic plus
+// potential energy can only fall (viscosity dissipates, the walls do no work; a WCSPH fluid
+// that starts at rest density stores elastic energy only by taking it from these two). The
+// reference is the initial mechanical energy above the container's lowest point along gravity,
+// E0 = KE(0) + M |g| (height of the centre of mass). A rise of a fraction f of E0 is the energy
+// of the whole fluid moving at sqrt(f) sqrt(2 E0 / M): for a tank at rest of depth H,
+// sqrt(f g H), so f = 1% is the whole tank moving at a tenth of the shallow-water wave speed
+// sqrt(g H). Healthy runs rise far less than that (measured on the bundled scenes, every solver
+// at its defaults, docs/physics_notes.md); a solve that injects energy crosses it.
+constexpr double energy_rise_warning = 0.01;
+
+struct EnergyCheck {
+  double rise = 0;      // largest E(t) - E(0) over the measured steps [J] (>= 0)
+  double fraction = 0;  // rise / E0 (0 when E0 is 0)
+  double reference = 0; // E0 [J]
+};
+
+// floor_potential: the potential energy the fluid would have at the container's lowest point.
+EnergyCheck energy_check(const std::vector<StepRow>& rows, double floor_potential) {
+  EnergyCheck c;
+  const StepRow* first = nullptr;
+  for (auto& r : rows) {
+    if (!r.measured) continue;
+    const double e = r.m.kinetic_energy + r.m.potential_energy;
+    if (!first) {
+      first = &r;
+      c.reference = e - floor_potential;
+      continue;
+    }
+    c.rise = std::max(c.rise, e - (first->m.kinetic_energy + first->m.potential_energy));
+  }
+  c.fraction = c.reference > 0 ? c.rise / c.reference : 0.0;
+  return c;
+}
+
 Json summarise(const std::vector<StepRow>& rows, double sim_time, double wall) {
   PhaseSeconds total;
   double de_avg = 0, de_max = 0, de_abs = 0, de_signed = 0, de_peak = 0, splash_max = 0, it_sum = 0, err_sum = 0;
@@ -229,6 +264,9 @@ TimeStepRule time_rule(const Scenario& sc) {
   rule.dt_fixed = Real(sc.fixed_dt.value_or(0));
   rule.cfl = Real(sc.cfl);
   rule.dt_max = Real(sc.dt_max);
+  rule.adapt_iterations = sc.adapt_iterations;
+  rule.iterations_low = sc.iterations_low;
+  rule.iterations_high = sc.iterations_high;
   rule.max_rejections = sc.max_rejections;
   rule.reject_compression = sc.reject_compression;
   return rule;
@@ -263,7 +301,9 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   r["jitter"] = sc.jitter;
   r["physics"] = {{"rest_density", sc.rest_density}, {"gravity", sc.gravity}, {"viscosity", sc.viscosity},
                   {"kernel", kernel_name(sc.kernel)}};
-  Json t = {{"end", sc.t_end}, {"cfl", sc.cfl}, {"dt_max", sc.dt_max}, {"max_rejections", sc.max_rejections},
+  Json t = {{"end", sc.t_end}, {"cfl", sc.cfl}, {"dt_max", sc.dt_max},
+            {"adapt", sc.adapt_iterations ? "iterations" : "none"}, {"iterations_low", sc.iterations_low},
+            {"iterations_high", sc.iterations_high}, {"max_rejections", sc.max_rejections},
             {"reject_compression", sc.reject_compression}};
   t["dt"] = sc.fixed_dt ? Json(*sc.fixed_dt) : Json("cfl");
   r["time"] = t;
@@ -394,6 +434,22 @@ Json run_dim(const RunSpec& spec) {
     result["failed_at"] = failed_at;
   }
   result["summary"] = summarise(rec.rows, s.t, wall);
+  // The lowest point of the container along gravity: max over the box of g . x.
+  double g_dot_floor = 0;
+  for (int k = 0; k < D; ++k)
+    g_dot_floor += std::max(double(s.gravity[k]) * s.container.min[k], double(s.gravity[k]) * s.container.max[k]);
+  const EnergyCheck energy = energy_check(rec.rows, -double(s.mass) * double(s.fluid.size()) * g_dot_floor);
+  result["summary"]["energy_reference"] = energy.reference;
+  result["summary"]["energy_rise_max"] = energy.rise;
+  result["summary"]["energy_rise_fraction"] = energy.fraction;
+  Json warnings = Json::array();
+  if (energy.fraction > energy_rise_warning) {
+    std::ostringstream w;
+    w << "mechanical energy rose by " << 100 * energy.fraction << "% of its initial value above the floor (limit "
+      << 100 * energy_rise_warning << "%) in a closed container with static walls: the solve injected energy";
+    warnings.push_back({{"kind", "energy_rise"}, {"message", w.str()}});
+  }
+  result["warnings"] = warnings;
   result["samples"] = windows(rec.rows, sc.t_end, sc.samples);
   result["series"] = series(rec.rows, probes.size());
   result["snapshots"] = snapshot_files;

@@ -368,13 +368,14 @@ Matrix parse_matrix(const Json& doc, const std::string& path, int threads_overri
 namespace {
 
 // Status of a cell's result on disk: "missing" unless the file is a whole, readable result.
-std::string result_status(const std::string& file, std::string* reason) {
+std::string result_status(const std::string& file, std::string* reason, Json* warnings = nullptr) {
   std::error_code ec;
   if (!fs::exists(file, ec)) return "missing";
   try {
     const Json r = load_json_file(file);
     if (!r.is_object() || r.value("schema", "") != result_schema || !r.contains("status")) return "missing";
     if (reason && r.contains("reason")) *reason = r["reason"].get<std::string>();
+    if (warnings && r.contains("warnings")) *warnings = r["warnings"];
     return r["status"].get<std::string>();
   } catch (const InputError&) {
     return "missing";
@@ -476,7 +477,8 @@ Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted)
     j["parameters"] = c.parameters;
     j["file"] = c.id + ".json";
     std::string reason;
-    std::string status = result_status(result_file(out_dir, c), &reason);
+    Json warnings = Json::array();
+    std::string status = result_status(result_file(out_dir, c), &reason, &warnings);
     if (status == "missing") {
       std::ifstream failed(failure_file(out_dir, c));
       std::string why;
@@ -484,6 +486,7 @@ Json matrix_index(const Matrix& m, const std::string& out_dir, bool interrupted)
     }
     j["status"] = status;
     if (!reason.empty() && status != "ok") j["reason"] = reason;
+    if (!warnings.empty()) j["warnings"] = warnings;
     complete &= status != "missing" && status != "failed";
     cells.push_back(j);
   }

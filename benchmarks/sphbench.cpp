@@ -79,12 +79,15 @@ int cmd_run(const std::string& file, const std::string& solver, const std::vecto
   }
   write_json_atomic(spec.out, result);
   const Json& sum = result["summary"];
+  const std::string status = result["status"].get<std::string>() +
+                             (result["warnings"].empty() ? "" : " (" + std::to_string(result["warnings"].size()) + " warning)");
   std::printf("%s %s: status %s, %lld steps, sim_time %.4g s, %.1f fps, density_error_avg %.5f, iterations_avg %.2f\n",
-              spec.scenario.name.c_str(), spec.solver.c_str(), result["status"].get<std::string>().c_str(),
+              spec.scenario.name.c_str(), spec.solver.c_str(), status.c_str(),
               sum["steps"].get<long long>(), sum["sim_time"].get<double>(), sum["fps"].get<double>(),
               sum["density_error_avg"].get<double>(), sum["iterations_avg"].get<double>());
   if (result["status"] != "ok")
     std::printf("  reason: %s (at t = %.4g s)\n", result["reason"].get<std::string>().c_str(), result["failed_at"].get<double>());
+  for (auto& w : result["warnings"]) std::printf("  warning: %s\n", w["message"].get<std::string>().c_str());
   std::printf("result: %s\n", spec.out.c_str());
   return 0;
 }

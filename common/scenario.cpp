@@ -224,6 +224,15 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
   }
   s.cfl = t.number_or("cfl", s.cfl, 0.0, 1.0, true);
   s.dt_max = t.number_or("dt_max", s.dt_max, 0.0, s.t_end, true);
+  {
+    const std::string def = "iterations";
+    s.adapt_iterations = t.enumeration("adapt", {"iterations", "none"}, &def) == "iterations";
+  }
+  s.iterations_low = int(t.integer_or("iterations_low", s.iterations_low, 1, 100000));
+  s.iterations_high = int(t.integer_or("iterations_high", s.iterations_high, 1, 100000));
+  if (s.iterations_low > s.iterations_high)
+    t.fail("iterations_high", "expected at least time.iterations_low (" + std::to_string(s.iterations_low) + "), got " +
+                                  std::to_string(s.iterations_high));
   s.max_rejections = int(t.integer_or("max_rejections", s.max_rejections, 0, 50));
   s.reject_compression = t.number_or("reject_compression", s.reject_compression, 0.0, 1.0, true);
 

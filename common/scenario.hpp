@@ -59,6 +59,8 @@ struct Scenario {
   std::optional<double> fixed_dt;  // time.dt as a number; "cfl" otherwise
   double cfl = 0.25;
   double dt_max = 0.005;
+  bool adapt_iterations = true;     // time.adapt: "iterations" (TimeStepRule) | "none"
+  int iterations_low = 5, iterations_high = 10;  // the iteration band of time.adapt
   int max_rejections = 6;           // step rejection: halvings of a failed solve's step (0: off)
   double reject_compression = 0.05; // a solve whose largest predicted compression exceeds this fails
   Json solver_block = Json::object();  // {<solver>: {parameters}}, in file order

@@ -216,6 +216,12 @@ inline void integrate(State<D>& s, const Vec<D>* a_other, const Vec<D>* a_pressu
   });
 }
 
+// Largest |a_i| over n vectors.
+template <int D>
+inline Real largest_norm(Index n, const Vec<D>* a) {
+  return Real(std::sqrt(parallel_max(n, [&](Index i) { return a[i].squaredNorm(); })));
+}
+
 // Largest fluid speed [m/s].
 template <int D>
 inline Real max_speed(const State<D>& s) {

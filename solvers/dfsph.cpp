@@ -11,7 +11,7 @@ namespace {
 
 const IterationDefaults density_iteration{"", "max_density_error",
                                           "stop when the stop rule's compression max(rho* - rho0, 0)/rho0 is at most this",
-                                          2, 100, 0.0005};
+                                          2, 100, 1e-4};
 const IterationDefaults divergence_iteration{
     "divergence_", "max_divergence_error",
     "stop the divergence solve when the stop rule's max(Drho/Dt, 0) dt/rho0 is at most this", 1, 100, 0.001};

@@ -13,7 +13,7 @@ namespace {
 
 const IterationDefaults iisph_iteration{"", "max_density_error",
                                         "stop when the stop rule's compression max(rho^l - rho0, 0)/rho0 is at most this", 2,
-                                        100, 0.001};
+                                        100, 1e-4};
 
 template <int D>
 class Iisph final : public Solver<D> {

@@ -20,7 +20,7 @@ Real pcisph_gradient_sum(const Kernel<D>& K, Real dx) {
 
 namespace {
 const IterationDefaults pcisph_iteration{"", "max_density_error",
-                                         "stop when the stop rule's max(rho_err, 0)/rho0 is at most this", 3, 100, 0.01};
+                                         "stop when the stop rule's max(rho_err, 0)/rho0 is at most this", 3, 100, 1e-4};
 }  // namespace
 
 std::vector<ParamSpec> pcisph_common_params() { return iteration_params(pcisph_iteration); }

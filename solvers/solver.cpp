@@ -27,24 +27,32 @@ double since(Clock::time_point& t0) {
 }  // namespace
 
 template <int D>
-Real Solver<D>::uncapped_dt(const State<D>& s, const TimeStepRule& rule) const {
+Real Solver<D>::uncapped_dt(const State<D>& s, const TimeStepRule& rule, Real a_max) const {
   if (rule.fixed) return rule.dt_fixed;
   const Real vmax = max_speed(s);
-  const Real small = Real(1e-6);
-  const Real dt = std::min(rule.dt_max, rule.cfl * s.dx / std::max(vmax, small));
+  const double cfl = cfl_step(rule.cfl, s.dx, vmax, a_max);
+  const Real dt = Real(std::min(double(rule.dt_max), cfl));
   return std::min(dt, dt_bound(s, vmax, rule));
 }
 
 template <int D>
+Real Solver<D>::carried_dt(Real free_dt, const TimeStepRule& rule) const {
+  if (rule.fixed) return free_dt;
+  return Real(std::min(double(free_dt), std::max(m_dt_cap, rule.min_step_fraction * double(free_dt))));
+}
+
+template <int D>
 Real Solver<D>::capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const {
-  const Real dt = rule.fixed ? free_dt : Real(std::min(double(free_dt), m_dt_cap));
+  const Real dt = carried_dt(free_dt, rule);
   // The step to the next stop, in double: the state lands on it exactly (step()).
   return step_reaches_stop(s.t, dt, rule.t_stop) ? Real(rule.t_stop - s.t) : dt;
 }
 
 template <int D>
 Real Solver<D>::choose_dt(const State<D>& s, const TimeStepRule& rule) const {
-  return capped_dt(uncapped_dt(s, rule), s, rule);
+  // Before a step the non-pressure acceleration is not computed: gravity stands for it (the
+  // viscosity of a fluid at rest is zero).
+  return capped_dt(uncapped_dt(s, rule, s.gravity.norm()), s, rule);
 }
 
 template <int D>
@@ -78,9 +86,12 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   m_a_other.resize(size_t(n));
   m_a_pressure.resize(size_t(n));
   non_pressure_acceleration(s, m_grad, m_a_other.data());
-  // The step before rejection's cap: the step's dt, and the floor of its rejections.
-  const Real free_dt = uncapped_dt(s, rule);
+  // The step before the carried cap: the step's dt, and the floor of its rejections.
+  const Real a_max = rule.fixed ? Real(0) : largest_norm(n, m_a_other.data());
+  const Real free_dt = uncapped_dt(s, rule, a_max);
   r.dt = capped_dt(free_dt, s, rule);
+  // The step before it was shortened to a stop: what iteration adaptation scales.
+  const double dt_unstopped = carried_dt(free_dt, rule);
   r.seconds.non_pressure += since(t0);
 
   // Step rejection (adaptive steps only): a failed solve is repeated at half the step from the
@@ -116,7 +127,18 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   }
   r.pressure.rejections = rejections;
   r.pressure.rejected_iterations = rejected_iterations;
-  if (may_reject) m_dt_cap = rejections > 0 ? double(r.dt) : std::min(m_dt_cap * rule.dt_growth, 1e30);
+  // The cap carried to the next step: the accepted step after a rejection; else, under
+  // iteration adaptation, this step scaled by its iteration count; else rejection's regrowth.
+  const bool adapts = !rule.fixed && rule.adapt_iterations && r.pressure.iterations > 0;
+  const double taken = rejections > 0 ? double(r.dt) : dt_unstopped;
+  if (rejections > 0)
+    m_dt_cap = double(r.dt);
+  else if (adapts)
+    m_dt_cap = r.pressure.iterations > rule.iterations_high  ? rule.iteration_shrink * taken
+               : r.pressure.iterations < rule.iterations_low ? rule.iteration_growth * taken
+                                                             : taken;
+  else if (may_reject)
+    m_dt_cap = std::min(m_dt_cap * rule.dt_growth, 1e30);
   r.seconds.pressure_solve = since(t0);
 
   integrate(s, m_a_other.data(), m_a_pressure.data(), r.dt);

@@ -5,6 +5,7 @@
 // A solver supplies only solve_pressure (the pressure acceleration for this step) and,
 // optionally, a bound on dt. It sees the shared State and owns only its private arrays.
 // References: DESIGN.md sections 3-5.
+#include <cmath>
 #include <limits>
 #include <memory>
 #include <string>
@@ -17,13 +18,33 @@
 
 namespace sph {
 
-// How the step length is chosen: fixed, or dt = min(dt_max, cfl dx / max(v_max, small),
-// solver bound).
+// How the step length is chosen: fixed, or adaptive:
+//   dt = min(dt_max, dt_cfl, solver bound, the step carried by iteration adaptation or rejection)
+// dt_cfl is the step in which the fastest particle, accelerated by the largest non-pressure
+// acceleration, moves cfl dx: (v_max + a_max dt) dt = cfl dx, i.e.
+//   dt_cfl = 2 cfl dx / (v_max + sqrt(v_max^2 + 4 a_max cfl dx))
+// (cfl_step). It bounds the predicted speed |v + a dt| <= v_max + a_max dt of the reference
+// library (SPlisHSPlasH's CFL step, where a is the non-pressure acceleration of the step),
+// solved for dt instead of lagged by one step; at rest it is sqrt(cfl dx / a_max), Monaghan's
+// force criterion dt = C sqrt(h / |a|) with C = sqrt(cfl dx / h) (0.35 at cfl 0.25, h = 2 dx;
+// Monaghan 1992 uses 0.25). A fluid at rest gets a step set by gravity and dx, not by dt_max.
 struct TimeStepRule {
   bool fixed = false;
   Real dt_fixed = 0;
   Real cfl = 0.25;
   Real dt_max = 0.005;
+  // Iteration-count adaptation (adaptive steps, iterative solvers; the reference library's
+  // cflMethod 2): after a step whose accepted solve took more than iterations_high iterations
+  // the next step is at most iteration_shrink times it; below iterations_low it may grow by
+  // iteration_growth per step; in between it is held; never above the CFL bound.
+  bool adapt_iterations = true;
+  int iterations_low = 5, iterations_high = 10;
+  double iteration_shrink = 0.9, iteration_growth = 1.1;
+  // The carried cap (iteration adaptation, rejection's cap) never goes below this fraction of
+  // the uncapped step, so that neither compounds toward dt = 0 over the steps (the runaway of
+  // docs/physics_notes.md). 2^-6, the floor of six halvings: the deepest adaptation measured on
+  // the bundled scenes at their defaults is 1/24 (hydrostatic_2d, pcisph: 0.21 ms under 5 ms).
+  double min_step_fraction = 1.0 / 64;
   // The next time the run must be at exactly (a snapshot, the end) [s]; +inf: none. Applied
   // after every other bound, fixed dt included: a step that would reach or cross it ends
   // exactly there (shortened), and so does one that would stop short of it by at most
@@ -42,6 +63,14 @@ struct TimeStepRule {
 };
 
 inline constexpr double stop_merge_fraction = 1e-6;
+
+// The CFL step (TimeStepRule): the dt > 0 with (v_max + a_max dt) dt = cfl dx; +inf when the
+// fluid neither moves nor accelerates.
+inline double cfl_step(double cfl, double dx, double v_max, double a_max) {
+  const double d = cfl * dx;
+  const double den = v_max + std::sqrt(v_max * v_max + 4 * a_max * d);
+  return den > 0 ? 2 * d / den : std::numeric_limits<double>::infinity();
+}
 
 // Whether a step of length dt from time t ends at the stop t_stop (see TimeStepRule::t_stop).
 inline bool step_reaches_stop(double t, double dt, double t_stop) {
@@ -104,10 +133,11 @@ class Solver {
   virtual std::string name() const = 0;
   // The dt this solver would take for the state's current velocities (for `sphbench check`).
   Real choose_dt(const State<D>& s, const TimeStepRule& rule) const;
-  // The step without step rejection's cap: the fixed step, or (adaptive) min(dt_max, cfl dx / v_max,
-  // the solver's bound).
-  Real uncapped_dt(const State<D>& s, const TimeStepRule& rule) const;
-  // The cap on dt that step rejection left (+inf when none).
+  // The step without the carried cap: the fixed step, or (adaptive) min(dt_max, cfl_step, the
+  // solver's bound), with a_max the largest non-pressure acceleration [m/s^2].
+  Real uncapped_dt(const State<D>& s, const TimeStepRule& rule, Real a_max) const;
+  // The cap on dt carried from the previous steps by iteration adaptation and step rejection
+  // (+inf when none).
   double dt_cap() const { return m_dt_cap; }
 
  protected:
@@ -126,7 +156,9 @@ class Solver {
   std::vector<Real> m_pass_scratch;  // p / rho^2 per particle, for the pressure-force pass
 
  private:
-  // free_dt (uncapped_dt) under rejection's cap (adaptive steps only), shortened to the next stop.
+  // free_dt (uncapped_dt) under the carried cap and its floor (adaptive steps only).
+  Real carried_dt(Real free_dt, const TimeStepRule& rule) const;
+  // carried_dt, shortened to the next stop.
   Real capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const;
 
   double m_dt_cap = std::numeric_limits<double>::infinity();

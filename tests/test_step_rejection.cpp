@@ -155,9 +155,10 @@ TEST(StepRejection, RejectionsDoNotCompound) {
     return p;
   });
   TimeStepRule r = rule();
+  r.adapt_iterations = false;  // rejection alone (adaptation: IterationAdaptation below)
   double smallest = 1e30;
   for (int k = 0; k < 5; ++k) {
-    const double free_dt = double(solver.uncapped_dt(s, r));
+    const double free_dt = double(solver.uncapped_dt(s, r, s.gravity.norm()));
     const size_t before = solver.solves.size();
     const StepResult res = solver.step(s, r, nullptr);
     ASSERT_FALSE(res.diverged) << res.reason;
@@ -171,6 +172,70 @@ TEST(StepRejection, RejectionsDoNotCompound) {
   // Five steps of six halvings each would reach 2^-30 of dt_max if they compounded; each stops
   // at 2^-6 of it (the state barely moves: dt_max binds).
   EXPECT_NEAR(smallest, std::ldexp(double(r.dt_max), -r.max_rejections), 1e-9);
+}
+
+// The CFL step solves (v_max + a_max dt) dt = cfl dx: at rest it is sqrt(cfl dx / a_max)
+// (Monaghan's force criterion's form), fast it tends to cfl dx / v_max, and it never lets the
+// fastest particle move more than cfl dx under the largest acceleration.
+TEST(TimeStep, CflStepSeesTheAcceleration) {
+  const double cfl = 0.25, dx = 0.01, g = 9.81;
+  EXPECT_NEAR(cfl_step(cfl, dx, 0.0, g), std::sqrt(cfl * dx / g), 1e-12);
+  EXPECT_NEAR(cfl_step(cfl, dx, 100.0, g), cfl * dx / 100.0, 1e-4 * cfl * dx / 100.0);
+  for (double v : {0.0, 0.1, 1.0, 10.0})
+    for (double a : {0.0, 1.0, 9.81, 1000.0}) {
+      if (v == 0 && a == 0) continue;
+      const double dt = cfl_step(cfl, dx, v, a);
+      EXPECT_NEAR((v + a * dt) * dt, cfl * dx, 1e-9 * cfl * dx) << v << " " << a;
+    }
+  EXPECT_TRUE(std::isinf(cfl_step(cfl, dx, 0.0, 0.0)));
+}
+
+// A tank at rest with a huge dt_max takes the step gravity and dx set, not dt_max.
+TEST(TimeStep, FluidAtRestIsNotStepFreeOfGravity) {
+  State<2> s = tank();
+  ScriptedSolver solver([&](Real, int, double) { return predicts(0.0); });
+  TimeStepRule r = rule();
+  r.dt_max = Real(0.5);
+  const StepResult res = solver.step(s, r, nullptr);
+  const double expected = std::sqrt(double(r.cfl) * double(s.dx) / 9.81);
+  EXPECT_NEAR(double(res.dt), expected, 1e-5 * expected);
+  EXPECT_LT(double(res.dt), 0.1 * double(r.dt_max));
+}
+
+// Iteration adaptation: above iterations_high the next step is 0.9 of this one, below
+// iterations_low it grows by 1.1 up to the CFL step, in between it is held; the carried cap
+// never goes below min_step_fraction of the uncapped step.
+TEST(TimeStep, IterationAdaptation) {
+  State<2> s = tank();
+  int iterations = 20;
+  ScriptedSolver solver([&](Real, int, double) { return predicts(0.0, iterations); });
+  TimeStepRule r = rule();
+  r.max_rejections = 0;
+  const double dt0 = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt0, double(r.dt_max), 1e-9);  // dt_max binds at rest here (CFL step 0.032 s)
+  const double dt1 = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt1, 0.9 * dt0, 1e-6 * dt0);
+  iterations = 7;  // in the band: held
+  const double dt2 = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt2, 0.9 * dt1, 1e-6 * dt0);  // the cap the 20-iteration step left
+  const double dt3 = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt3, dt2, 1e-6 * dt0);
+  iterations = 3;  // below: the next step grows by 1.1, never above the uncapped step
+  const double dt4 = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt4, dt3, 1e-6 * dt0);
+  const double dt5 = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt5, std::min(1.1 * dt4, double(r.dt_max)), 1e-6 * dt0);
+  double dt = dt5;
+  for (int k = 0; k < 10; ++k) dt = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt, double(solver.uncapped_dt(s, r, s.gravity.norm())), 1e-3 * dt0);
+  // A solve at max_iterations every step: 0.9 per step, down to the floor and no further.
+  iterations = 100;
+  for (int k = 0; k < 80; ++k) dt = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt, r.min_step_fraction * double(r.dt_max), 1e-3 * r.min_step_fraction * double(r.dt_max));
+  // Off: the uncapped step every time.
+  r.adapt_iterations = false;
+  ScriptedSolver plain([&](Real, int, double) { return predicts(0.0, 100); });
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(double(plain.step(s, r, nullptr).dt), double(r.dt_max), 1e-9);
 }
 
 // Without step rejection (max_rejections 0) every solve is kept as it is.
