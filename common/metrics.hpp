@@ -40,6 +40,17 @@ inline bool is_connected(const State<D>& s, Index i) {
   return !(double(s.ff.count(i) + s.fb.count(i)) < 0.25 * s.prototype_neighbours);
 }
 
+// Whether fluid particle i has an inner neighbourhood for a velocity-divergence correction:
+// at least 20 of the 32 (3D) or 7 of the 12 (2D) neighbours of a full neighbourhood at h = 2 dx
+// (fluid and boundary; SPlisHSPlasH's DFSPH skips particles below it). Near the free surface
+// the density rate's sum lacks neighbours and its correction throws particles out (DFSPH,
+// measured: docs/physics_notes.md; pcisph_splash's e_div under divergence_neighbourhood).
+template <int D>
+inline bool has_inner_neighbourhood(const State<D>& s, Index i) {
+  const Real threshold = Real(D == 3 ? 20.0 / 32.0 : 7.0 / 12.0) * Real(s.prototype_neighbours);
+  return Real(s.ff.count(i) + s.fb.count(i)) >= threshold;
+}
+
 // Where the surge front and the column are measured (scenario key measure.front): the front
 // runs along `axis` away from a back wall at coordinate `wall` on that axis [m].
 struct FrontGauge {

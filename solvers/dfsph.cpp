@@ -98,12 +98,11 @@ class Dfsph final : public Solver<D> {
       parallel_for(n, [&](Index i) { previous[size_t(id[i])] = sum[i] * scale; });
     };
 
-    // A particle with fewer neighbours than 20 of the 32 (3D) or 7 of the 12 (2D) of a full
-    // neighbourhood at h = 2 dx gets no divergence correction (SPlisHSPlasH's DFSPH skips it):
-    // near the free surface the rate's sum lacks neighbours, and its Jacobi correction was
-    // measured to throw splash particles out (dam_break_2d diverged at t = 0.78 s; a quarter of
-    // the neighbourhood, the splash rule's, still diverged at 0.65 s).
-    const Real surface_neighbours = Real(D == 3 ? 20.0 / 32.0 : 7.0 / 12.0) * Real(s.prototype_neighbours);
+    // A particle without an inner neighbourhood (has_inner_neighbourhood) gets no divergence
+    // correction (SPlisHSPlasH's DFSPH skips it): near the free surface the rate's sum lacks
+    // neighbours, and its Jacobi correction was measured to throw splash particles out
+    // (dam_break_2d diverged at t = 0.78 s; a quarter of the neighbourhood, the splash rule's,
+    // still diverged at 0.65 s).
     if (m_divergence_solve) {
       // The previous sums are stored times dt (a velocity potential: dt-free).
       warm_start(m_warm_divergence, inv_dt, false);
@@ -111,7 +110,7 @@ class Dfsph final : public Solver<D> {
           m_divergence,
           [&] {
             return reduce([&](Index i) {
-              const bool inner = Real(s.ff.count(i) + s.fb.count(i)) >= surface_neighbours;
+              const bool inner = has_inner_neighbourhood(s, i);
               const Real rate = inner ? std::max(density_rate_at(s, grad, v_star, i), Real(0)) : Real(0);
               inc[i] = rate * inv_diag[i] * inv_dt;  // [BK17 eq. 15]
               return double(rate * dt * inv_rho0);

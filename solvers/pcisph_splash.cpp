@@ -1,5 +1,6 @@
 #include "solvers/pcisph_splash.hpp"
 
+#include "common/metrics.hpp"
 #include "common/sph_passes.hpp"
 #include "solvers/pcisph.hpp"
 
@@ -16,13 +17,15 @@ class PcisphSplash final : public PredictorCorrector<D> {
     const std::string e = params.at("error_term").get<std::string>();
     m_term = e == "density" ? ErrorTerm::density : e == "divergence" ? ErrorTerm::divergence : ErrorTerm::max;
     m_assign = params.at("pressure_update").get<std::string>() == "assign";
+    m_inner_only = params.at("divergence_neighbourhood").get<std::string>() == "inner";
   }
   std::string name() const override { return "pcisph_splash"; }
 
  protected:
   Json leaf_parameters() const override {
     const char* e = m_term == ErrorTerm::density ? "density" : m_term == ErrorTerm::divergence ? "divergence" : "max";
-    return {{"error_term", e}, {"pressure_update", m_assign ? "assign" : "accumulate"}};
+    return {{"error_term", e}, {"pressure_update", m_assign ? "assign" : "accumulate"},
+            {"divergence_neighbourhood", m_inner_only ? "inner" : "all"}};
   }
   bool assign_pressure() const override { return m_assign; }
   bool needs_divergence() const override { return m_term != ErrorTerm::density; }
@@ -37,11 +40,13 @@ class PcisphSplash final : public PredictorCorrector<D> {
     const Real* div = this->m_div_pred.data();  // filled in the density pass (needs_divergence)
     const Real rho0 = s.rho0;
     const bool use_max = m_term == ErrorTerm::max;
+    const bool inner_only = m_inner_only;
     // One pass: the error, and the share of particles where e_div is the larger.
     const double from_div = deterministic_sum(n, [&](Index i) {
       const Real e_div = rho[i] / rho0 * dt * div[i];  // [NLL24 eq. 18]
       const Real e_den = rho[i] - rho0;
-      const bool div_wins = !use_max || e_div > e_den;
+      // divergence_neighbourhood = inner: e_den where the neighbourhood is thin.
+      const bool div_wins = (!inner_only || has_inner_neighbourhood(s, i)) && (!use_max || e_div > e_den);
       err[i] = div_wins ? e_div : e_den;  // [NLL24 eq. 19]
       return div_wins ? 1 : 0;
     });
@@ -51,6 +56,7 @@ class PcisphSplash final : public PredictorCorrector<D> {
  private:
   ErrorTerm m_term;
   bool m_assign;
+  bool m_inner_only;
 };
 
 }  // namespace
@@ -65,6 +71,10 @@ SolverInfo pcisph_splash_info() {
                          {"density", "divergence", "max"}});
   info.params.push_back({"pressure_update", ParamSpec::Kind::choice, "p += delta rho_err, or p = delta rho_err",
                          Json("accumulate"), 0, 0, false, {"accumulate", "assign"}});
+  info.params.push_back({"divergence_neighbourhood", ParamSpec::Kind::choice,
+                         "where e_div enters: every particle (the paper), or only particles with an inner neighbourhood "
+                         "(e_den elsewhere, as DFSPH skips thin neighbourhoods)",
+                         Json("all"), 0, 0, false, {"all", "inner"}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<PcisphSplash<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<PcisphSplash<3>>(p, s); };
   return info;

@@ -89,6 +89,9 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   // The step before the carried cap: the step's dt, and the floor of its rejections.
   const Real a_max = rule.fixed ? Real(0) : largest_norm(n, m_a_other.data());
   const Real free_dt = uncapped_dt(s, rule, a_max);
+  const bool adapts = !rule.fixed && rule.adapt_iterations && iterative();
+  if (adapts && !m_started) m_dt_cap = rule.first_step_fraction * double(free_dt);
+  m_started = true;
   r.dt = capped_dt(free_dt, s, rule);
   // The step before it was shortened to a stop: what iteration adaptation scales.
   const double dt_unstopped = carried_dt(free_dt, rule);
@@ -129,7 +132,6 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   r.pressure.rejected_iterations = rejected_iterations;
   // The cap carried to the next step: the accepted step after a rejection; else, under
   // iteration adaptation, this step scaled by its iteration count; else rejection's regrowth.
-  const bool adapts = !rule.fixed && rule.adapt_iterations && r.pressure.iterations > 0;
   const double taken = rejections > 0 ? double(r.dt) : dt_unstopped;
   if (rejections > 0)
     m_dt_cap = double(r.dt);

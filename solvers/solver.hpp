@@ -36,7 +36,11 @@ struct TimeStepRule {
   // Iteration-count adaptation (adaptive steps, iterative solvers; the reference library's
   // cflMethod 2): after a step whose accepted solve took more than iterations_high iterations
   // the next step is at most iteration_shrink times it; below iterations_low it may grow by
-  // iteration_growth per step; in between it is held; never above the CFL bound.
+  // iteration_growth per step; in between it is held; never above the CFL bound. The first
+  // step is first_step_fraction of the CFL bound, so the step grows into what the solve can
+  // carry instead of starting at the bound (measured, docs/physics_notes.md: at rest the bound
+  // is 21-48 ms on the stability study's dam breaks at CFL 0.2-1, and iisph and dfsph at 1e-4
+  // stopped at 100 iterations and diverged within 3-5 steps from a first step of 37-50 ms).
   bool adapt_iterations = true;
   int iterations_low = 5, iterations_high = 10;
   double iteration_shrink = 0.9, iteration_growth = 1.1;
@@ -45,6 +49,7 @@ struct TimeStepRule {
   // docs/physics_notes.md). 2^-6, the floor of six halvings: the deepest adaptation measured on
   // the bundled scenes at their defaults is 1/24 (hydrostatic_2d, pcisph: 0.21 ms under 5 ms).
   double min_step_fraction = 1.0 / 64;
+  double first_step_fraction = 1.0 / 8;
   // The next time the run must be at exactly (a snapshot, the end) [s]; +inf: none. Applied
   // after every other bound, fixed dt included: a step that would reach or cross it ends
   // exactly there (shortened), and so does one that would stop short of it by at most
@@ -131,6 +136,8 @@ class Solver {
   // Every resolved parameter, as recorded in the result.
   virtual Json parameters() const = 0;
   virtual std::string name() const = 0;
+  // Whether solve_pressure iterates (iteration adaptation applies); WCSPH does not.
+  virtual bool iterative() const { return true; }
   // The dt this solver would take for the state's current velocities (for `sphbench check`).
   Real choose_dt(const State<D>& s, const TimeStepRule& rule) const;
   // The step without the carried cap: the fixed step, or (adaptive) min(dt_max, cfl_step, the
@@ -162,6 +169,7 @@ class Solver {
   Real capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const;
 
   double m_dt_cap = std::numeric_limits<double>::infinity();
+  bool m_started = false;  // a step was taken (iteration adaptation's first step)
   std::vector<Real> m_p_saved;  // the pressure before a solve, restored when it is rejected
 };
 

@@ -40,6 +40,7 @@ class Wcsph final : public Solver<D> {
     m_B = s.rho0 * m_c * m_c / m_gamma;
   }
   std::string name() const override { return "wcsph"; }
+  bool iterative() const override { return false; }
   Json parameters() const override {
     Json p;
     p["c"] = m_c;

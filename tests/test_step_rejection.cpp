@@ -56,6 +56,7 @@ TimeStepRule rule() {
   r.dt_max = Real(0.004);
   r.max_rejections = 6;
   r.reject_compression = 0.05;
+  r.adapt_iterations = false;  // rejection alone; IterationAdaptation turns it on
   return r;
 }
 
@@ -155,7 +156,6 @@ TEST(StepRejection, RejectionsDoNotCompound) {
     return p;
   });
   TimeStepRule r = rule();
-  r.adapt_iterations = false;  // rejection alone (adaptation: IterationAdaptation below)
   double smallest = 1e30;
   for (int k = 0; k < 5; ++k) {
     const double free_dt = double(solver.uncapped_dt(s, r, s.gravity.norm()));
@@ -207,32 +207,37 @@ TEST(TimeStep, FluidAtRestIsNotStepFreeOfGravity) {
 // never goes below min_step_fraction of the uncapped step.
 TEST(TimeStep, IterationAdaptation) {
   State<2> s = tank();
-  int iterations = 20;
+  s.gravity.setZero();  // the scripted solver applies no pressure: without gravity nothing moves
+  int iterations = 3;
   ScriptedSolver solver([&](Real, int, double) { return predicts(0.0, iterations); });
   TimeStepRule r = rule();
   r.max_rejections = 0;
+  r.adapt_iterations = true;
+  // The first step is first_step_fraction of the bound (dt_max: nothing moves or accelerates);
+  // below iterations_low the step grows by 1.1 per step up to the bound.
   const double dt0 = double(solver.step(s, r, nullptr).dt);
-  EXPECT_NEAR(dt0, double(r.dt_max), 1e-9);  // dt_max binds at rest here (CFL step 0.032 s)
+  EXPECT_NEAR(dt0, r.first_step_fraction * double(r.dt_max), 1e-6 * dt0);
   const double dt1 = double(solver.step(s, r, nullptr).dt);
-  EXPECT_NEAR(dt1, 0.9 * dt0, 1e-6 * dt0);
-  iterations = 7;  // in the band: held
-  const double dt2 = double(solver.step(s, r, nullptr).dt);
-  EXPECT_NEAR(dt2, 0.9 * dt1, 1e-6 * dt0);  // the cap the 20-iteration step left
-  const double dt3 = double(solver.step(s, r, nullptr).dt);
-  EXPECT_NEAR(dt3, dt2, 1e-6 * dt0);
-  iterations = 3;  // below: the next step grows by 1.1, never above the uncapped step
-  const double dt4 = double(solver.step(s, r, nullptr).dt);
-  EXPECT_NEAR(dt4, dt3, 1e-6 * dt0);
-  const double dt5 = double(solver.step(s, r, nullptr).dt);
-  EXPECT_NEAR(dt5, std::min(1.1 * dt4, double(r.dt_max)), 1e-6 * dt0);
-  double dt = dt5;
-  for (int k = 0; k < 10; ++k) dt = double(solver.step(s, r, nullptr).dt);
-  EXPECT_NEAR(dt, double(solver.uncapped_dt(s, r, s.gravity.norm())), 1e-3 * dt0);
+  EXPECT_NEAR(dt1, 1.1 * dt0, 1e-5 * dt0);
+  double dt = dt1;
+  for (int k = 0; k < 60; ++k) dt = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(dt, double(r.dt_max), 1e-6);
+  // Above iterations_high: the next step is 0.9 of this one.
+  iterations = 20;
+  const double a = double(solver.step(s, r, nullptr).dt);
+  const double b = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(a, double(r.dt_max), 1e-6);
+  EXPECT_NEAR(b, 0.9 * a, 1e-5 * a);
+  iterations = 7;  // in the band: held (the step after a 20-iteration one is 0.9 of it)
+  const double c = double(solver.step(s, r, nullptr).dt);
+  const double d = double(solver.step(s, r, nullptr).dt);
+  EXPECT_NEAR(c, 0.9 * b, 1e-5 * a);
+  EXPECT_NEAR(d, c, 1e-5 * a);
   // A solve at max_iterations every step: 0.9 per step, down to the floor and no further.
   iterations = 100;
   for (int k = 0; k < 80; ++k) dt = double(solver.step(s, r, nullptr).dt);
   EXPECT_NEAR(dt, r.min_step_fraction * double(r.dt_max), 1e-3 * r.min_step_fraction * double(r.dt_max));
-  // Off: the uncapped step every time.
+  // Off: the uncapped step every time, whatever the iterations.
   r.adapt_iterations = false;
   ScriptedSolver plain([&](Real, int, double) { return predicts(0.0, 100); });
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(double(plain.step(s, r, nullptr).dt), double(r.dt_max), 1e-9);

@@ -65,13 +65,30 @@ def summary_section(rep):
 
 
 def failures_section(rep):
-    """Every cell whose status is not ok, with its parameters and the reason."""
+    """Every cell whose status is not ok, with its parameters and the reason; then every cell that
+    finished with a warning (the run's own checks, e.g. a rise of mechanical energy)."""
     md = rep.md
-    bad = [c for f in rep.folders for c in f.cells if c.status != "ok"]
+    cells = [c for f in rep.folders for c in f.cells]
+    bad = [c for c in cells if c.status != "ok"]
+    warned = [c for c in cells if c.status == "ok" and c.warnings]
     md += ["## Cells that did not finish", ""]
     if not bad:
         md += ["None: every cell's status is `ok`.", ""]
+    else:
+        _failure_table(md, bad)
+    md += ["## Cells that finished with a warning", ""]
+    if not warned:
+        md += ["None.", ""]
         return
+    md += [f"{len(warned)} of {len(cells)} cells.", "",
+           "| cell | scenario | solver | warning |", "|---|---|---|---|"]
+    for c in warned:
+        text = "; ".join(f"{w.get('kind', '?')}: {w.get('message', '')}" for w in c.warnings)
+        md.append(f"| `{md_escape(c.id)}` | {md_escape(c.scenario)} | {md_escape(variant_label(c))} | {md_escape(text)} |")
+    md.append("")
+
+
+def _failure_table(md, bad):
     md += ["| cell | scenario | solver | parameters | status | reason |", "|---|---|---|---|---|---|"]
     for c in bad:
         params = ", ".join(f"{k}={json.dumps(v)}" for k, v in c.parameters.items() if k != "solver")

@@ -62,6 +62,8 @@ class Cell:
         context = (result or {}).get("context") or {}
         self.threads = entry.get("threads", context.get("threads"))
         self.parameters = dict(entry.get("parameters") or {})
+        # What the run's own checks found (sphbench.result/1 `warnings`; absent before they existed).
+        self.warnings = list((result or {}).get("warnings") or entry.get("warnings") or [])
         if result is not None:
             self.status = str(result.get("status", "?"))
             self.reason = result.get("reason", "")
