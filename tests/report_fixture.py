@@ -100,7 +100,9 @@ def entry(index, cid, scenario, solver, dim, repeat, seed, params, status, reaso
 def make_hydro(folder):
     os.makedirs(folder)
     entries = []
-    common = {"time.end": 0.02, "measure.every": 1, "jitter": 0.05}
+    # The ablation matrices' operating point: the paper's 1% and its e_div at every particle.
+    common = {"time.end": 0.02, "measure.every": 1, "jitter": 0.05, "solver.pcisph.max_density_error": 0.01,
+              "solver.pcisph_splash.max_density_error": 0.01, "solver.pcisph_splash.divergence_where": "all"}
     context = None
     for particles in (300, 600):
         for solver, term in (("pcisph", None), ("pcisph_splash", "density"), ("pcisph_splash", "divergence"),
@@ -113,9 +115,11 @@ def make_hydro(folder):
                 r = run_cell(folder, cid, "hydrostatic_2d", solver, dict(params, seed=rep + 1))
                 context = context or r["context"]
                 entries.append(entry(len(entries), cid, "hydrostatic_2d", solver, 2, rep, rep + 1, params, r["status"]))
-    # A classic cell that diverges: hydrostatic_2d at dt_max 2 ms without step rejection.
-    params = {"time.end": 0.04, "time.dt_max": 0.002, "time.max_rejections": 0, "measure.every": 1}
-    cid = "hydrostatic_2d-pcisph-dt_max=0.002-max_rejections=0-t1-r0"
+    # A classic cell that diverges: hydrostatic_2d at its 5 ms dt_max without iteration adaptation
+    # or step rejection (from p = 0 at 5 ms the first solves stop at 100 iterations and the fluid
+    # falls through the floor within 0.02 s).
+    params = {"time.end": 0.04, "time.adapt": "none", "time.max_rejections": 0, "measure.every": 1}
+    cid = "hydrostatic_2d-pcisph-adapt=none-max_rejections=0-t1-r0"
     r = run_cell(folder, cid, "hydrostatic_2d", "pcisph", params)
     assert r["status"] == "diverged", r["status"]
     entries.append(entry(len(entries), cid, "hydrostatic_2d", "pcisph", 2, 0, 0, params, "diverged", r["reason"]))

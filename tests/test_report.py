@@ -49,6 +49,28 @@ class ReportTest(unittest.TestCase):
                 self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", png)
 
 
+    def test_warned_cells_are_listed(self):
+        # A cell that finished ok with a warning (the run's energy check) is listed with it; the
+        # others are not. The fixture's runs may carry warnings of their own: count them first.
+        src = copy_folder("splash", "splash_warned")
+        files = sorted(result_files(src))
+        before = sum(1 for f in files if load(f).get("warnings"))
+        target = next(f for f in files if load(f)["status"] == "ok" and not load(f).get("warnings"))
+        r = load(target)
+        r["warnings"] = [{"kind": "energy_rise", "message": "mechanical energy rose by 7.5% (planted)"}]
+        save(target, r)
+        out = os.path.join(fx.tmp(), "report_warned")
+        p = report(src, "--out", out)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
+            md = f.read()
+        section = md.split("## Cells that finished with a warning", 1)[1]
+        m = re.search(r"(\d+) of (\d+) cells\.", section)
+        self.assertIsNotNone(m, section[:300])
+        self.assertEqual(int(m.group(1)), before + 1)
+        self.assertIn("energy_rise: mechanical energy rose by 7.5% (planted)", section)
+        self.assertIn(r["run"]["scenario"]["name"], section)
+
     def test_report_block_limits_items(self):
         out = os.path.join(fx.tmp(), "report_splash_only")
         src = copy_folder("splash", "splash_snapshots_only")

@@ -84,7 +84,7 @@ class TableTest(unittest.TestCase):
         with open(os.path.join(self.out, "report.md"), encoding="utf-8") as f:
             md = f.read()
         section = md[md.index("## Cells that did not finish"):]
-        for cid, status in (("hydrostatic_2d-pcisph-dt_max=0.002-max_rejections=0-t1-r0", "diverged"),
+        for cid, status in (("hydrostatic_2d-pcisph-adapt=none-max_rejections=0-t1-r0", "diverged"),
                             ("hydrostatic_2d-pcisph-particles=1200-t1-r0", "missing"),
                             ("hydrostatic_2d-wcsph-t1-r0", "failed")):
             line = [l for l in section.splitlines() if cid in l]
