@@ -29,7 +29,11 @@ two results (a newer writer) are not compared. The change of density_error_avg a
 iterations_avg is shown per group beside the speed.
 
 Exit status: 1 when a slowdown or an accuracy change is flagged, 0 otherwise, 2 on bad input
-(missing folder, no results, another schema version, malformed JSON). `--json` prints one
+(missing folder, no results, another schema version, malformed JSON). `--accuracy`: the
+accuracy alone (no speed section), exit 3 on a change or when the two folders do not hold
+the same cells, all run, 0 otherwise (scripts/accuracy_gate.sh,
+the CI's check against results/baselines/perf_regression; scripts/perf_compare.sh uses the same
+code and exit status). `--json` prints one
 JSON object (schema "sphbench.compare/1") instead of the tables.
 """
 import argparse
@@ -126,12 +130,49 @@ def mean(values):
     return math.fsum(values) / len(values) if values else None
 
 
-def compare(base_dir, new_dir, threshold, tol):
+def accuracy_changes(compared, tol):
+    """One entry per cell of `compared` ([(id, baseline cell, new cell)]) whose non-timing numbers
+    differ, with the first differing numbers."""
+    out = []
+    for i, b, n in compared:
+        d = accuracy_diff(b, n, tol)
+        if d:
+            out.append({
+                "cell": i, "status": [b.status, n.status], "differences": len(d),
+                "density_error_avg": [b.summary("density_error_avg"), n.summary("density_error_avg")],
+                "iterations_avg": [b.summary("iterations_avg"), n.summary("iterations_avg")],
+                "first": [{"path": p, "baseline": x, "new": y} for p, x, y in d[:MAX_LISTED]]})
+    return out
+
+
+def pair_cells(base_dir, new_dir):
+    """Reads the two folders: (baseline folder, new folder, common ids, the cells to compare
+    [(id, baseline cell, new cell)], the cells not compared [{cell, why}])."""
     base_folder, = report.load_folders([base_dir])
     new_folder, = report.load_folders([new_dir])
     base = {c.id: c for c in base_folder.cells}
     new = {c.id: c for c in new_folder.cells}
     common = [i for i in base if i in new]
+    # The cells to compare: a result in at least one folder, and run in both. A cell listed in
+    # an index but never run there (another shard's, or after an interruption: "missing") is
+    # nothing to compare and not a change of the numerics.
+    compared, not_compared = [], []
+    for i in common:
+        b, n = base[i], new[i]
+        if b.result is None and n.result is None:
+            not_compared.append({"cell": i, "why": f"no result in either ({b.status} / {n.status})"})
+        elif "missing" in (b.status, n.status):
+            where = "baseline" if b.status == "missing" else "new"
+            not_compared.append({"cell": i, "why": f"no result in {where} (not run there: another shard, or interrupted)"})
+        else:
+            compared.append((i, b, n))
+    return base_folder, new_folder, common, compared, not_compared
+
+
+def compare(base_dir, new_dir, threshold, tol, speed=True):
+    base_folder, new_folder, common, compared, not_compared = pair_cells(base_dir, new_dir)
+    base = {c.id: c for c in base_folder.cells}
+    new = {c.id: c for c in new_folder.cells}
     result = {
         "schema": "sphbench.compare/1",
         "baseline": {"dir": base_dir, "context": folder_context(base_folder)},
@@ -140,26 +181,15 @@ def compare(base_dir, new_dir, threshold, tol):
         "accuracy_tolerance": tol,
         "only_in_baseline": [i for i in base if i not in new],
         "only_in_new": [i for i in new if i not in base],
-        "not_compared": [],
+        "not_compared": not_compared,
         "speed": [],
         "accuracy": [],
+        "compared_cells": len(compared),
+        "speed_compared": speed,
     }
-    # The cells to compare: a result in at least one folder, and run in both. A cell listed in
-    # an index but never run there (another shard's, or after an interruption: "missing") is
-    # nothing to compare and not a change of the numerics.
-    compared = []
-    for i in common:
-        b, n = base[i], new[i]
-        if b.result is None and n.result is None:
-            result["not_compared"].append({"cell": i, "why": f"no result in either ({b.status} / {n.status})"})
-        elif "missing" in (b.status, n.status):
-            where = "baseline" if b.status == "missing" else "new"
-            result["not_compared"].append({"cell": i, "why": f"no result in {where} (not run there: another shard, or interrupted)"})
-        else:
-            compared.append((i, b, n))
     # Speed, per group of repeats.
     groups = {}
-    for _, b, n in compared:
+    for _, b, n in (compared if speed else []):
         groups.setdefault(repeat_key(b), []).append((b, n))
     for key, pairs in groups.items():
         timed = [(b, n) for b, n in pairs if b.ok and n.ok and b.summary("fps") and n.summary("fps") is not None]
@@ -183,21 +213,18 @@ def compare(base_dir, new_dir, threshold, tol):
             c = mean([n.summary(metric) for b, n in pairs if b.result is not None and n.result is not None])
             entry[metric] = {"baseline": a, "new": c, "relative_change": rel_change(a, c)}
         result["speed"].append(entry)
-    # Accuracy, per cell.
-    for i, b, n in compared:
-        d = accuracy_diff(b, n, tol)
-        if d:
-            result["accuracy"].append({
-                "cell": i, "status": [b.status, n.status], "differences": len(d),
-                "density_error_avg": [b.summary("density_error_avg"), n.summary("density_error_avg")],
-                "iterations_avg": [b.summary("iterations_avg"), n.summary("iterations_avg")],
-                "first": [{"path": p, "baseline": x, "new": y} for p, x, y in d[:MAX_LISTED]]})
+    result["accuracy"] = accuracy_changes(compared, tol)
     result["slowdowns"] = sum(1 for e in result["speed"] if e["slowdown"])
     result["accuracy_changes"] = len(result["accuracy"])
     result["context_differences"] = {k: [result["baseline"]["context"].get(k), result["new"]["context"].get(k)]
                                      for k in CONTEXT_KEYS
                                      if result["baseline"]["context"].get(k) != result["new"]["context"].get(k)}
-    result["exit_status"] = 1 if result["slowdowns"] or result["accuracy_changes"] else 0
+    if speed:
+        result["exit_status"] = 1 if result["slowdowns"] or result["accuracy_changes"] else 0
+    else:
+        # Accuracy alone (a gate): a cell in one folder only, or not run in one, is a change too.
+        result["cell_set_differs"] = bool(result["only_in_baseline"] or result["only_in_new"] or not_compared or not common)
+        result["exit_status"] = 3 if result["accuracy_changes"] or result["cell_set_differs"] else 0
     if not common:
         result["note"] = "no cell id is in both folders: nothing compared"
     return result
@@ -264,6 +291,16 @@ def print_text(r):
         print("note: the two were built or run differently (" + "; ".join(f"{k}: {a} -> {b}" for k, (a, b) in diffs.items())
               + "): timings and even non-timing numbers may differ for that reason alone")
     print()
+    if r["speed_compared"]:
+        print_speed(r)
+    print_accuracy(r["accuracy"], r)
+    if r["speed_compared"]:
+        print(f"result: {r['slowdowns']} slowdown(s), {r['accuracy_changes']} accuracy change(s) -> exit {r['exit_status']}")
+    else:
+        print(f"result: accuracy only, {r['accuracy_changes']} accuracy change(s) -> exit {r['exit_status']}")
+
+
+def print_speed(r):
     print(f"Speed: fps NEW/BASELINE, median over repeats; flagged when ratio < limit = 1 - max({r['threshold']:g}, "
           "2 x spread of the baseline repeats)")
     rows = []
@@ -280,11 +317,15 @@ def print_text(r):
         if e.get("why"):
             print(f"  {e['group']}: not timed: {e['why']}")
     print()
+
+
+def print_accuracy(changes, r):
+    """The accuracy section: `changes` as accuracy_changes returns them, `r` the rest of compare's
+    result (accuracy_tolerance, compared_cells, only_in_*, not_compared; also perf_compare's)."""
     print(f"Accuracy: non-timing numbers, relative tolerance {r['accuracy_tolerance']:g}")
-    if not r["accuracy"]:
-        compared = sum(len(e["cells"]) for e in r["speed"])
-        print(f"no change in {compared} cells")
-    for a in r["accuracy"]:
+    if not changes:
+        print(f"no change in {r['compared_cells']} cells")
+    for a in changes:
         status = "" if a["status"][0] == a["status"][1] else f", status {a['status'][0]} -> {a['status'][1]}"
         de, it = a["density_error_avg"], a["iterations_avg"]
         print(f"CHANGED {a['cell']}: {a['differences']} numbers differ{status}; density_error_avg {f(de[0], '.10g')} -> "
@@ -301,7 +342,6 @@ def print_text(r):
     if r.get("note"):
         print("note: " + r["note"])
     print()
-    print(f"result: {r['slowdowns']} slowdown(s), {r['accuracy_changes']} accuracy change(s) -> exit {r['exit_status']}")
 
 
 def main(argv=None):
@@ -314,6 +354,8 @@ def main(argv=None):
     ap.add_argument("--accuracy-tolerance", type=float, default=1e-9,
                     help="relative tolerance of non-timing numbers (default 1e-9)")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
+    ap.add_argument("--accuracy", action="store_true",
+                    help="compare the non-timing numbers only (no speed); exit 3 on a change, 0 otherwise")
     try:
         args = ap.parse_args(argv)
     except SystemExit as e:
@@ -322,7 +364,7 @@ def main(argv=None):
         print("compare.py: --threshold must be in [0, 1) and --accuracy-tolerance >= 0", file=sys.stderr)
         return 2
     try:
-        r = compare(args.baseline, args.new, args.threshold, args.accuracy_tolerance)
+        r = compare(args.baseline, args.new, args.threshold, args.accuracy_tolerance, speed=not args.accuracy)
     except report.InputError as e:
         print(f"compare.py: {e}", file=sys.stderr)
         return 2

@@ -1,7 +1,7 @@
 // Micro-benchmarks of the hot loops (Google Benchmark, real time: the CPU timer sees only the
 // main thread). CTest smoke-runs this binary once with a tiny minimum time so none can rot
 // (the 8k case of each: the larger ones only repeat the same code, and their setup takes seconds).
-//   kernel evaluation; neighbour rebuild (2D and 3D, 8k / 64k / 512k, fluid only and with the
+//   STREAM's triad (the memory bandwidth); kernel evaluation; neighbour rebuild (2D and 3D, 8k / 64k / 512k, fluid only and with the
 //   boundary); one density pass; one pressure-force pass; the floor (one plain density loop plus
 //   one plain pressure-force loop, written here without the shared passes); one PCISPH iteration
 //   (the marginal cost of an iteration inside a real step); one whole step of each solver; the
@@ -51,6 +51,37 @@ void BM_KernelW(benchmark::State& st) {
   st.SetItemsProcessed(st.iterations() * 1024);
 }
 BENCHMARK(BM_KernelW)->UseRealTime();
+
+// STREAM's triad, a[i] = b[i] + q c[i], over n Reals per array (OpenMP static schedule, first
+// touch by the same threads): the machine's memory bandwidth, the yardstick of docs/speed.md's
+// bytes per pass. bytes/s counts STREAM's way, 3 arrays of n Reals per sweep (two read, one
+// written; the write-allocate read the cache may add is not counted). 2^24 Reals a side
+// (64 MiB in float) is far above any cache here.
+void BM_Triad(benchmark::State& st) {
+  const std::int64_t n = st.range(0);
+  Real* a = new Real[size_t(n)];
+  Real* b = new Real[size_t(n)];
+  Real* c = new Real[size_t(n)];
+#pragma omp parallel for schedule(static)
+  for (std::int64_t i = 0; i < n; ++i) {
+    a[i] = 0;
+    b[i] = Real(1);
+    c[i] = Real(2);
+  }
+  const Real q = Real(3);
+  for (auto _ : st) {
+#pragma omp parallel for schedule(static)
+    for (std::int64_t i = 0; i < n; ++i) a[i] = b[i] + q * c[i];
+    benchmark::DoNotOptimize(a);
+    benchmark::ClobberMemory();
+  }
+  st.counters["bytes/s"] = benchmark::Counter(3.0 * double(sizeof(Real)) * double(n) * double(st.iterations()),
+                                              benchmark::Counter::kIsRate);
+  delete[] a;
+  delete[] b;
+  delete[] c;
+}
+BENCHMARK(BM_Triad)->Arg(1 << 24)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // Rebuild of the neighbour lists as a step does it: fluid grid, reorder by cell, fluid-fluid
 // lists, and (with_boundary) the fluid-boundary lists against the static boundary grid.
