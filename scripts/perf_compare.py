@@ -29,6 +29,7 @@ else 0; 2 bad input (one line on standard error: an unknown revision, a missing 
 option, a failed build).
 """
 import argparse
+import glob
 import json
 import math
 import os
@@ -44,8 +45,9 @@ from sphbench_perf.builds import InputError  # noqa: E402
 
 SCHEMA = "sphbench.compare/2"
 REPO = os.path.dirname(HERE)
-# The regression set: the iterative solvers to 0.4 s, wcsph (1,800 steps in 0.1 s) apart.
-DEFAULT_MATRICES = [os.path.join(REPO, "scenarios", "matrices", m) for m in ("perf_regression.json", "perf_regression_wcsph.json")]
+# The regression set, every scenarios/matrices/perf_regression*.json (the iterative solvers to
+# 0.4 s, wcsph, 1,800 steps in 0.1 s, apart); scripts/accuracy_gate.sh takes the same files.
+DEFAULT_MATRICES = sorted(glob.glob(os.path.join(REPO, "scenarios", "matrices", "perf_regression*.json")))
 # The micro-benchmarks compared by default: everything at 8k and 64k particles (the 512k ones
 # take seconds of set-up per process, and repeat the same code).
 DEFAULT_MICRO = "KernelW|Triad|SolverStep|/8000|/64000|n:8000/|n:64000/"
@@ -58,7 +60,7 @@ def parse(argv):
     ap.add_argument("new", metavar="NEW", nargs="?", default=builds.WORKTREE,
                     help="git revision to compare (default: the working tree)")
     ap.add_argument("--matrix", action="append", help="matrix file both builds run; repeatable (default "
-                    "perf_regression.json and perf_regression_wcsph.json)")
+                    "every scenarios/matrices/perf_regression*.json)")
     ap.add_argument("--samples", type=int, default=stats.MIN_SAMPLES, help="samples per build and benchmark (default 9)")
     ap.add_argument("--micro-filter", default=DEFAULT_MICRO, help="micro-benchmarks to compare (a Google Benchmark filter)")
     ap.add_argument("--micro-rounds", type=int, default=3, help="micro-benchmark processes per build (default 3)")

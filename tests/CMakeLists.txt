@@ -18,3 +18,8 @@ foreach(t ${SPHBENCH_PY_TESTS})
   set_tests_properties(py.${name} PROPERTIES TIMEOUT 600
     ENVIRONMENT "SPHBENCH=$<TARGET_FILE:sphbench>;SPHBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};${SPHBENCH_TEST_ENVIRONMENT}")
 endforeach()
+
+# The accuracy gate: the regression matrices with this build against results/baselines, every
+# non-timing number (scripts/accuracy_gate.sh; speed is never gated on stored numbers).
+add_test(NAME gate.accuracy COMMAND ${PROJECT_SOURCE_DIR}/scripts/accuracy_gate.sh $<TARGET_FILE:sphbench>)
+set_tests_properties(gate.accuracy PROPERTIES TIMEOUT 600 ENVIRONMENT "${SPHBENCH_TEST_ENVIRONMENT}")
