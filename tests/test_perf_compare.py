@@ -255,7 +255,13 @@ class TestRealRun(unittest.TestCase):
         self.assertEqual([c["cell"] for c in acc["changes"]], [cell[:-5]])
         self.assertEqual([d["path"] for d in acc["changes"][0]["first"]], ["summary.density_error_avg"])
         self.assertFalse(acc["cell_set_differs"])
+        # scripts/compare.py --accuracy (the CI gate's comparison): exit 3 on the change, 0 on equal folders.
+        gate = lambda a, b: subprocess.run(["/usr/bin/python3", os.path.join(SOURCE_DIR, "scripts", "compare.py"),  # noqa: E731
+                                            "--accuracy", a, b], capture_output=True, text=True).returncode
+        self.assertEqual(gate(base, new), 3)
+        self.assertEqual(gate(base, os.path.join(self.dir, "new", "tiny")), 0)
         os.remove(os.path.join(new, cell))
+        self.assertEqual(gate(base, new), 3)
         self.assertTrue(perf_compare.check_accuracy({"tiny": (base, new)}, 1e-9)["cell_set_differs"])
 
 
