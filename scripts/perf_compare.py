@@ -189,7 +189,8 @@ def machine_context():
     try:
         with open("/proc/cpuinfo") as f:
             ctx["cpu"] = next((l.split(":", 1)[1].strip() for l in f if l.startswith("model name")), "?")
-        ctx["loadavg"] = " ".join(open("/proc/loadavg").read().split()[:3])
+        with open("/proc/loadavg") as f:
+            ctx["loadavg"] = " ".join(f.read().split()[:3])
     except OSError:
         pass
     ctx["host"] = os.uname().nodename
@@ -237,7 +238,8 @@ def run(a, log=sys.stderr):
         with tempfile.TemporaryDirectory(dir=out) as scratch:
             if not a.no_cells:
                 plan = [(m, sampling.matrix_cells(folders[m][1])) for m in matrices]
-                t, s, _ = sampling.sample_cells(side, plan, a.samples, a.threads, scratch, log)
+                t, s, ctx = sampling.sample_cells(side, plan, a.samples, a.threads, scratch, log)
+                result["build_context"] = ctx
                 samples.update(t)
                 setup.update(s)
             if not a.no_micro:

@@ -6,7 +6,6 @@ against itself (--prebuilt: two commits are never built here).
 
     SPHBENCH=build/release/benchmarks/sphbench SPHBENCH_SOURCE_DIR=. /usr/bin/python3 tests/test_perf_compare.py
 """
-import copy
 import json
 import math
 import os

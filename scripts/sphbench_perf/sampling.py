@@ -66,20 +66,21 @@ def matrix_cells(folder):
 
 
 def cell_sample(build, matrix, index, count, threads, scratch):
-    """One run of cell `index` of `count`: (seconds per step or None, set-up fraction or None, status)."""
+    """One run of cell `index` of `count`: (seconds per step or None, set-up fraction or None, status,
+    the result's context or None)."""
     out = tempfile.mkdtemp(dir=scratch)
     try:
         elapsed = run_matrix(build, matrix, out, threads, shard=(index + 1, count))
         files = [p for p in glob.glob(os.path.join(out, "*.json")) if os.path.basename(p) != "matrix.json"]
         if len(files) != 1:
-            return None, None, "failed"
+            return None, None, "failed", None
         with open(files[0]) as f:
             r = json.load(f)
         s = r.get("summary") or {}
         fps, wall = s.get("fps"), s.get("wall_s")
         step_s = 1 / fps if isinstance(fps, (int, float)) and fps > 0 else None
         setup = 1 - wall / elapsed if isinstance(wall, (int, float)) and elapsed > 0 else None
-        return step_s, setup, r.get("status", "?")
+        return step_s, setup, r.get("status", "?"), r.get("context")
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -91,21 +92,23 @@ def cell_name(cid):
 
 def sample_cells(builds, plan, samples, threads, scratch, log=sys.stderr):
     """Runs the cells of plan, [(matrix file, [(index, id)])], samples times on each build:
-    {benchmark: {label: [seconds per step]}}, {benchmark: {label: [set-up fractions]}}, statuses."""
-    times, setup, status = {}, {}, {}
+    {benchmark: {label: [seconds per step]}}, {benchmark: {label: [set-up fractions]}},
+    {label: the context of its first result}."""
+    times, setup, context = {}, {}, {}
     for k in range(samples):
         print(f"perf: cells, round {k + 1}/{samples}", file=log, flush=True)
         for matrix, cells in plan:
             for index, cid in cells:
                 name = cell_name(cid)
                 for b in order(builds, k):
-                    t, f, st = cell_sample(b, matrix, index, len(cells), threads, scratch)
-                    status.setdefault(name, {}).setdefault(b.label, set()).add(st)
+                    t, f, _, ctx = cell_sample(b, matrix, index, len(cells), threads, scratch)
+                    if ctx is not None:
+                        context.setdefault(b.label, ctx)
                     if t is not None:
                         times.setdefault(name, {}).setdefault(b.label, []).append(t)
                     if f is not None:
                         setup.setdefault(name, {}).setdefault(b.label, []).append(f)
-    return times, setup, status
+    return times, setup, context
 
 
 def micro_run(build, flt, repetitions, min_time, scratch):
