@@ -109,6 +109,38 @@ BENCHMARK(BM_NeighbourRebuild<2>)->ArgsProduct({{8000, 64000, 512000}, {0, 1}})-
 BENCHMARK(BM_NeighbourRebuild<3>)->ArgsProduct({{8000, 64000, 512000}, {0, 1}})->ArgNames({"n", "boundary"})
     ->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// The bytes a pass must move at least (docs/speed.md, "How close to the memory"): each array it
+// reads or writes crosses the memory bus once, the neighbour lists are streamed once, and a
+// neighbour's own data (x_j, p_j) comes from the cache, since neighbours are near in memory.
+// Per pair: the index (4 B) and, where the pass reads one, the stored gradient factor (4 B).
+// Per fluid particle: both rows' offsets (2 x 4 B) and the per-particle arrays named per pass.
+// Per boundary particle that a fluid particle sees: x_b and psi_b (16 B in float).
+struct PassTraffic {
+  double pairs = 0, boundary_pairs = 0, boundary_seen = 0, fluid = 0;
+  explicit PassTraffic(const State<3>& s) : pairs(double(s.ff.total())), boundary_pairs(double(s.fb.total())), fluid(double(s.fluid.size())) {
+    std::vector<char> seen(size_t(s.boundary.size()), 0);
+    for (Index b : s.fb.indices) seen[size_t(b)] = 1;
+    boundary_seen = double(std::count(seen.begin(), seen.end(), 1));
+  }
+  // rho_i = sum_j m W_ij + sum_b psi_b W_ib: reads x (12 B), writes rho (4 B).
+  double density() const {
+    return double(sizeof(Index)) * (pairs + boundary_pairs + 2 * fluid) + fluid * (sizeof(Vec<3>) + sizeof(Real)) +
+           boundary_seen * (sizeof(Vec<3>) + sizeof(Real));
+  }
+  // a_i = -m sum_j (pr_i + pr_j) g_ij x_ij - 2 pr_i gb_i: index and g per pair; reads x (12 B), pr
+  // (4 B), gb (12 B), writes a (12 B); the boundary list is not walked.
+  double pressure_force() const {
+    return double(sizeof(Index) + sizeof(Real)) * pairs + double(sizeof(Index)) * fluid +
+           fluid * (2 * sizeof(Vec<3>) + sizeof(Real) + sizeof(Vec<3>));
+  }
+};
+
+void traffic_counters(benchmark::State& st, double bytes, double pairs_per_particle) {
+  st.counters["pairs/particle"] = pairs_per_particle;
+  st.counters["bytes/pass"] = bytes;
+  st.counters["bytes/s"] = benchmark::Counter(bytes * double(st.iterations()), benchmark::Counter::kIsRate);
+}
+
 void BM_DensityPass(benchmark::State& st) {
   State<3> s = build_state<3>(block_3d(st.range(0)));
   for (auto _ : st) {
@@ -116,8 +148,10 @@ void BM_DensityPass(benchmark::State& st) {
     benchmark::DoNotOptimize(s.fluid.rho.data());
   }
   st.counters["particles/s"] = benchmark::Counter(double(s.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
+  const PassTraffic t(s);
+  traffic_counters(st, t.density(), t.pairs / t.fluid);
 }
-BENCHMARK(BM_DensityPass)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DensityPass)->Arg(8000)->Arg(64000)->Arg(512000)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // The pressure-force pass's inputs for s's current lists: the step's gradients (computed once
 // per step by the solvers, outside the pass) and p / rho^2 from a fixed pressure pattern.
@@ -138,8 +172,10 @@ void BM_PressureForcePass(benchmark::State& st) {
     benchmark::DoNotOptimize(a.data());
   }
   st.counters["particles/s"] = benchmark::Counter(double(s.fluid.size()) * st.iterations(), benchmark::Counter::kIsRate);
+  const PassTraffic t(s);
+  traffic_counters(st, t.pressure_force(), t.pairs / t.fluid);
 }
-BENCHMARK(BM_PressureForcePass)->Arg(8000)->Arg(64000)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PressureForcePass)->Arg(8000)->Arg(64000)->Arg(512000)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // Spreads the low 21 bits of v so that two zero bits follow each (3D Morton interleave).
 std::uint64_t spread3(std::uint64_t v) {
