@@ -13,8 +13,9 @@ its scenario files), so the comparison is of the programs, not of the data:
 1. Accuracy: the whole matrix once per build (this also warms the machine); every non-timing
    number of every cell compared as scripts/compare.py --accuracy does (its code).
 2. Speed: --samples rounds; each runs every cell once per build, BASE first in even rounds and
-   NEW first in odd ones; then --micro-rounds processes of the micro-benchmarks per build,
-   alternating likewise, with Google Benchmark's repetitions and random interleaving. Per
+   NEW first in odd ones; then --micro-rounds processes (default --samples, one repetition
+   each) of the micro-benchmarks per build, alternating likewise, with Google Benchmark's
+   random interleaving. Per
    benchmark: the medians, the ratio NEW/BASE of the median times (above 1: slower), the
    Hodges-Lehmann ratio's confidence interval, the Mann-Whitney U test's p and the verdict
    (scripts/sphbench_perf/stats.py: slower/faster need p < --alpha and a change of the median
@@ -48,9 +49,10 @@ REPO = os.path.dirname(HERE)
 # The regression set, every scenarios/matrices/perf_regression*.json (the iterative solvers to
 # 0.4 s, wcsph, 1,800 steps in 0.1 s, apart); scripts/accuracy_gate.sh takes the same files.
 DEFAULT_MATRICES = sorted(glob.glob(os.path.join(REPO, "scenarios", "matrices", "perf_regression*.json")))
-# The micro-benchmarks compared by default: everything at 8k and 64k particles (the 512k ones
-# take seconds of set-up per process, and repeat the same code).
-DEFAULT_MICRO = "KernelW|Triad|SolverStep|/8000|/64000|n:8000/|n:64000/"
+# The micro-benchmarks compared by default: everything at 8k particles, 21 benchmarks, about 10 s
+# a process (the 64k and 512k ones repeat the same code with seconds of set-up each; measured at
+# 8k and 64k a process took 45 s a repetition, 13 minutes for 9 samples a side).
+DEFAULT_MICRO = "KernelW|Triad|SolverStep|/8000/|n:8000/"
 
 
 def parse(argv):
@@ -63,14 +65,16 @@ def parse(argv):
                     "every scenarios/matrices/perf_regression*.json)")
     ap.add_argument("--samples", type=int, default=stats.MIN_SAMPLES, help="samples per build and benchmark (default 9)")
     ap.add_argument("--micro-filter", default=DEFAULT_MICRO, help="micro-benchmarks to compare (a Google Benchmark filter)")
-    ap.add_argument("--micro-rounds", type=int, default=3, help="micro-benchmark processes per build (default 3)")
+    ap.add_argument("--micro-rounds", type=int, default=None,
+                    help="micro-benchmark processes per build (default --samples: one repetition each, so that "
+                    "the samples are independent; repetitions in one process share its state and drift)")
     ap.add_argument("--micro-min-time", type=float, default=0.1, help="--benchmark_min_time of a repetition (default 0.1 s)")
     ap.add_argument("--no-micro", action="store_true", help="compare the matrix cells only")
     ap.add_argument("--no-cells", action="store_true", help="time the micro-benchmarks only (accuracy still runs the matrix)")
     ap.add_argument("--threads", type=int, default=None, help="OpenMP threads per cell (default: the matrix's)")
     ap.add_argument("--alpha", type=float, default=stats.ALPHA, help="significance level of the U test (default 0.01)")
     ap.add_argument("--threshold", type=float, default=stats.THRESHOLD,
-                    help="smallest relative change of the median time that counts (default 0.05)")
+                    help="smallest relative change of the median time that counts (default 0.08)")
     ap.add_argument("--accuracy-tolerance", type=float, default=1e-9, help="as scripts/compare.py (default 1e-9)")
     mode = ap.add_mutually_exclusive_group()
     mode.add_argument("--speed", action="store_true", help="speed only (no accuracy check)")
@@ -91,6 +95,7 @@ def parse(argv):
         raise InputError("give exactly one of BASE [NEW], --prebuilt BASE_BUILD NEW_BUILD, --reanalyse JSON")
     if a.samples < 2:
         raise InputError(f"--samples must be at least 2, got {a.samples}")
+    a.micro_rounds = a.micro_rounds or a.samples
     if a.micro_rounds < 1 or a.micro_rounds > a.samples:
         raise InputError(f"--micro-rounds must be in [1, --samples], got {a.micro_rounds}")
     if not (0 < a.alpha < 1) or not (0 <= a.threshold < 1) or a.accuracy_tolerance < 0 or a.micro_min_time <= 0:

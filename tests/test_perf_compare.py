@@ -100,9 +100,12 @@ class TestVerdict(unittest.TestCase):
     def test_rules(self):
         self.assertEqual(stats.verdict(1.2, 0.001), "slower")
         self.assertEqual(stats.verdict(1.2, 0.02), "same")      # not significant
-        self.assertEqual(stats.verdict(1.03, 0.0001), "same")   # significant but below the threshold
+        self.assertEqual(stats.verdict(1.03, 0.0001), "same")   # significant but below the threshold (8%)
+        self.assertEqual(stats.verdict(1.09, 0.0001), "slower")
         self.assertEqual(stats.verdict(0.8, 0.001), "faster")
         self.assertEqual(stats.verdict(0.97, 0.0001), "same")
+        self.assertEqual(stats.verdict(1.2, 0.0001, threshold=0.25), "same")
+        self.assertEqual(stats.verdict(1.2, 0.02, alpha=0.05), "slower")
 
     def test_same_distribution_reads_same(self):
         # 200 pairs of samples from one distribution: a false alarm at most a few times.
@@ -111,11 +114,20 @@ class TestVerdict(unittest.TestCase):
         self.assertGreaterEqual(verdicts.count("same"), 196, verdicts)
 
     def test_15_percent_shift_reads_slower(self):
+        # At 3% noise (a micro-benchmark on the loaded machine) every time; at 5%, 97% (the stats
+        # module's comment); a 3% shift never.
         rng = np.random.default_rng(4)
-        verdicts = [stats.compare_samples(lognormal(rng, 9), lognormal(rng, 9, 1.15))["verdict"] for _ in range(200)]
-        self.assertGreaterEqual(verdicts.count("slower"), 196, verdicts.count("slower"))
-        faster = [stats.compare_samples(lognormal(rng, 9, 1.15), lognormal(rng, 9))["verdict"] for _ in range(50)]
-        self.assertGreaterEqual(faster.count("faster"), 48)
+        verdicts = [stats.compare_samples(lognormal(rng, 9, sigma=0.03), lognormal(rng, 9, 1.15, 0.03))["verdict"]
+                    for _ in range(200)]
+        self.assertEqual(verdicts.count("slower"), 200)
+        noisy = [stats.compare_samples(lognormal(rng, 9), lognormal(rng, 9, 1.15))["verdict"] for _ in range(200)]
+        self.assertGreaterEqual(noisy.count("slower"), 185)
+        small = [stats.compare_samples(lognormal(rng, 9, sigma=0.03), lognormal(rng, 9, 1.03, 0.03))["verdict"]
+                 for _ in range(200)]
+        self.assertEqual(small.count("slower"), 0)
+        faster = [stats.compare_samples(lognormal(rng, 9, 1.15, 0.03), lognormal(rng, 9, sigma=0.03))["verdict"]
+                  for _ in range(50)]
+        self.assertEqual(faster.count("faster"), 50)
 
 
 def synthetic(shift=1.0, accuracy_change=False, n=9, seed=5):

@@ -21,7 +21,13 @@ import numpy as np
 from scipy import stats as sps
 
 ALPHA = 0.01        # significance level of the U test
-THRESHOLD = 0.05    # smallest relative change of the median that counts
+# Smallest relative change of the median that counts. At 5%, two builds of the same code read
+# `slower` in 2 of 42 benchmarks on the loaded 2-core machine (ratios 1.05 and 1.07, p 0.006;
+# 2026-12-18, 36de3f6 against 7ead8b0, micro-benchmark repetitions 3 to a process). On synthetic
+# log-normal samples of 9 (tests/test_perf_compare.py), 8% reads a 15% shift `slower` 1000 of
+# 1000 times at 3% noise and 974 at 5%, and the same distribution `same` 1000 of 1000 at 5%;
+# 10% dropped the 5%-noise detection to 930.
+THRESHOLD = 0.08
 LEVEL = 0.95        # confidence level of the interval
 MIN_SAMPLES = 9     # Google Benchmark's compare.py warns below 9 repetitions too
 
