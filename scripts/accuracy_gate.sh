@@ -7,25 +7,35 @@
 # says why in results/baselines/README.md, which must name the baseline's commit (the first 7
 # characters of its results' context.git_commit).
 #   scripts/accuracy_gate.sh [SPHBENCH]     default build/release/benchmarks/sphbench
+#   SPHBENCH_GATE_MATRICES  the matrix files (default scenarios/matrices/perf_regression*.json)
+#   SPHBENCH_GATE_BASELINES the folder of the baselines and README.md (default results/baselines);
+#                           both for tests/test_accuracy_gate.py
 # Exit: 0 equal, 3 a change (or a baseline the README does not name), 2 bad input.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 sphbench="${1:-$root/build/release/benchmarks/sphbench}"
 [ -x "$sphbench" ] || { echo "accuracy_gate: no program at $sphbench" >&2; exit 2; }
-readme="$root/results/baselines/README.md"
+baselines="${SPHBENCH_GATE_BASELINES:-$root/results/baselines}"
+readme="$baselines/README.md"
 out="$(mktemp -d "${TMPDIR:-/tmp}/sphbench_gate.XXXXXX")"
 trap 'rm -rf "$out"' EXIT
 status=0
 shopt -s nullglob
-matrices=("$root"/scenarios/matrices/perf_regression*.json)
+if [ -n "${SPHBENCH_GATE_MATRICES:-}" ]; then
+  read -r -a matrices <<< "$SPHBENCH_GATE_MATRICES"
+else
+  matrices=("$root"/scenarios/matrices/perf_regression*.json)
+fi
 [ ${#matrices[@]} -gt 0 ] || { echo "accuracy_gate: no scenarios/matrices/perf_regression*.json" >&2; exit 2; }
+[ -f "$readme" ] || { echo "accuracy_gate: no $readme" >&2; exit 2; }
 for m in "${matrices[@]}"; do
   name="$(basename "$m" .json)"
-  base="$root/results/baselines/$name"
+  [ -f "$m" ] || { echo "accuracy_gate: no matrix file $m" >&2; exit 2; }
+  base="$baselines/$name"
   [ -f "$base/matrix.json" ] || { echo "accuracy_gate: no baseline $base (scripts/refresh_baseline.sh makes it)" >&2; exit 2; }
   commit="$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["context"]["git_commit"][:7])' "$base/matrix.json")"
   if ! grep -q "$commit" "$readme"; then
-    echo "accuracy_gate: results/baselines/README.md does not name $name's baseline commit $commit: say why it changed"
+    echo "accuracy_gate: $readme does not name $name's baseline commit $commit: say why it changed"
     status=3
   fi
   echo "accuracy_gate: $name with $sphbench"

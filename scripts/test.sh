@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test of sphbench: installs what is missing (scripts/setup.sh), configures and builds
 # the release build (build/release), then runs CTest: the GoogleTest suite, the micro-benchmark
-# smoke runs, the fuzz-corpus replay and the tests of the program and its files (tests/test_*.py);
+# smoke runs, the fuzz-corpus replay, the tests of the program, its files and the speed tools
+# (tests/test_*.py), and the accuracy gate (gate.accuracy: the regression matrices against
+# results/baselines/perf_regression*, every non-timing number; scripts/accuracy_gate.sh);
 # then the GoogleTest suite (validation for one solver), the corpus replay and the program's
 # bad-input tests again under ASan + UBSan (build/sanitize, -O1 -g1).
 # Exits non-zero on the first failure. Works from any folder.

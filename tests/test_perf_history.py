@@ -5,7 +5,6 @@ commit range, and bad input.
 
     SPHBENCH_SOURCE_DIR=. /usr/bin/python3 tests/test_perf_history.py
 """
-import json
 import os
 import shutil
 import subprocess

@@ -4,4 +4,4 @@
 #   builds     a revision to a git worktree and a Release build of the program and micro-benchmarks
 #   sampling   runs of the matrix cells and the micro-benchmarks, alternating between builds
 #   figures    the two samples per benchmark (compare), fps against commit (history)
-#   tables     the terminal tables
+# The command lines and their tables: scripts/perf_compare.py, scripts/perf_history.py.
