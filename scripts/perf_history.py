@@ -168,6 +168,8 @@ def main(argv=None):
     try:
         if a.samples < 2:
             raise InputError(f"--samples must be at least 2, got {a.samples}")
+        if not (0 < a.alpha < 1) or not (0 <= a.threshold < 1) or (a.threads is not None and a.threads < 1):
+            raise InputError("--alpha must be in (0, 1), --threshold in [0, 1), --threads at least 1")
         if a.samples < stats.MIN_SAMPLES:
             print(f"perf_history: warning: {a.samples} samples a commit, fewer than {stats.MIN_SAMPLES}", file=log)
         a.matrix = a.matrix or perf_compare.DEFAULT_MATRICES

@@ -74,7 +74,8 @@ class TestHistory(unittest.TestCase):
         for args, needle in ((["no-such-rev-xyz"], "'no-such-rev-xyz' is not a commit"),
                              (["HEAD..HEAD"], "holds no commit"),
                              (["HEAD", "--samples", "1"], "--samples must be at least 2"),
-                             (["HEAD", "--matrix", "/nonexistent.json"], "no matrix file")):
+                             (["HEAD", "--matrix", "/nonexistent.json"], "no matrix file"),
+                             (["HEAD", "--alpha", "0"], "--alpha must be in (0, 1)")):
             p = history(*args, "--out", self.dir)
             self.assertEqual(p.returncode, 2, args)
             self.assertEqual(len(p.stderr.strip().splitlines()), 1, p.stderr)
