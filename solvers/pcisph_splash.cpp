@@ -75,7 +75,7 @@ SolverInfo pcisph_splash_info() {
   info.params.push_back({"divergence_where", ParamSpec::Kind::choice,
                          "where e_div enters: every particle (the paper), or only where the predicted density is at "
                          "least rho0 (e_den elsewhere)",
-                         Json("compressed"), 0, 0, false, {"all", "compressed"}});
+                         Json("all"), 0, 0, false, {"all", "compressed"}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<PcisphSplash<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<PcisphSplash<3>>(p, s); };
   return info;

@@ -13,7 +13,7 @@ TABLES = ("table1", "table2", "solvers", "work_precision", "stability")
 PLOTS = ("figure3", "figure4", "snapshots", "ablation", "work_precision", "stability")
 
 # Parameters of pcisph_splash that make a variant rather than a configuration.
-VARIANT_PARAMETERS = ("error_term", "pressure_update")
+VARIANT_PARAMETERS = ("error_term", "pressure_update", "divergence_where")
 # Cell parameters that are not part of a cell's configuration (they tell repeats apart).
 REPEAT_PARAMETERS = ("repeat", "repeats", "seed")
 
