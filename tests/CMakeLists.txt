@@ -20,6 +20,10 @@ foreach(t ${SPHBENCH_PY_TESTS})
 endforeach()
 
 # The accuracy gate: the regression matrices with this build against results/baselines, every
-# non-timing number (scripts/accuracy_gate.sh; speed is never gated on stored numbers).
-add_test(NAME gate.accuracy COMMAND ${PROJECT_SOURCE_DIR}/scripts/accuracy_gate.sh $<TARGET_FILE:sphbench>)
-set_tests_properties(gate.accuracy PROPERTIES TIMEOUT 600 ENVIRONMENT "${SPHBENCH_TEST_ENVIRONMENT}")
+# non-timing number (scripts/accuracy_gate.sh; speed is never gated on stored numbers). Not in
+# the sanitizer build: its -O1 without -march=native rounds the sums differently from the
+# release build that made the baseline (and ASan makes the 10 cells minutes long).
+if(NOT SPHBENCH_SANITIZE)
+  add_test(NAME gate.accuracy COMMAND ${PROJECT_SOURCE_DIR}/scripts/accuracy_gate.sh $<TARGET_FILE:sphbench>)
+  set_tests_properties(gate.accuracy PROPERTIES TIMEOUT 600 ENVIRONMENT "${SPHBENCH_TEST_ENVIRONMENT}")
+endif()
