@@ -28,10 +28,17 @@ def history(*args):
 class TestHistory(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix="perf_history_test_")
-        # The repository's last three commits (any will do: nothing is built).
-        self.commits = builds.git(SOURCE_DIR, "rev-list", "--reverse", "-n", "3", "HEAD").split()
+        # Three consecutive commits of the repository's first-parent line whose two later ones are
+        # not merges (nothing is built), so that the range first..last holds exactly the other two.
+        chain = builds.git(SOURCE_DIR, "rev-list", "--first-parent", "-n", "200", "HEAD").split()
+        self.commits = []
+        for k in range(len(chain) - 2):
+            newer = chain[k:k + 2]
+            if all(len(builds.git(SOURCE_DIR, "rev-list", "--parents", "-n", "1", c).split()) == 2 for c in newer):
+                self.commits = list(reversed(chain[k:k + 3]))
+                break
         if len(self.commits) < 3:
-            self.skipTest("fewer than 3 commits")
+            self.skipTest("no three consecutive commits without a merge")
         # The settings the script would use with --samples 9 and the default matrices.
         a = perf_history.argparse.Namespace(samples=9, matrix=[os.path.abspath(m) for m in perf_history.perf_compare.DEFAULT_MATRICES],
                                             micro=False, micro_filter=None, threads=None)
