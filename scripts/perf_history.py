@@ -88,10 +88,10 @@ def load(path):
     return doc if isinstance(doc, dict) and doc.get("schema") == SCHEMA else None
 
 
-def measure(todo, a, settings, log):
-    """({code key: {benchmark: [times]}}, {code key: a result's context}) for the builds in todo
+def measure(unmeasured, a, settings, log):
+    """({code key: {benchmark: [times]}}, {code key: a result's context}) for the builds in unmeasured
     ({code key: Build}), interleaved."""
-    side = list(todo.values())
+    side = list(unmeasured.values())
     for b in side:
         b.label = b.info["code"]
     times = {b.label: {} for b in side}
@@ -193,16 +193,16 @@ def main(argv=None):
         if missing and a.draw_only:
             raise InputError(f"--draw-only: {len(missing)} commit(s) have no result in {folder}")
         print(f"perf_history: {len(commits)} commits, {len(commits) - len(missing)} with a result in {folder}", file=log)
-        todo, infos = {}, {}
+        unmeasured, infos = {}, {}
         for c in missing:
             info = builds.describe(REPO, c)
             info["code"] = builds.code_key(REPO, c)
             infos[c] = info
-            if info["code"] not in by_code and info["code"] not in todo:
-                todo[info["code"]] = builds.prepare(REPO, c, a.work_dir, log)
-        for b in todo.values():
+            if info["code"] not in by_code and info["code"] not in unmeasured:
+                unmeasured[info["code"]] = builds.prepare(REPO, c, a.work_dir, log)
+        for b in unmeasured.values():
             builds.build(b, a.jobs, log)
-        measured, contexts = measure(todo, a, settings, log) if todo else ({}, {})
+        measured, contexts = measure(unmeasured, a, settings, log) if unmeasured else ({}, {})
         for c in missing:
             info = infos[c]
             if info["code"] in by_code:
