@@ -36,6 +36,7 @@ struct StepRow {
   PhaseSeconds seconds;
   bool measured = false;
   StepMetrics m;
+  std::vector<double> wall_force;  // measured steps: the fluid's force per body, flattened (StepResult)
 };
 
 template <int D>
@@ -63,6 +64,7 @@ class Recorder final : public StepObserver<D> {
     row.seconds = r.seconds;
     if (m_has_pending) {
       row.measured = true;
+      row.wall_force = r.wall_force;
       row.m = std::move(m_pending);
       m_has_pending = false;
     }
@@ -210,7 +212,18 @@ Json windows(const std::vector<StepRow>& rows, double t_end, int samples) {
   return out;
 }
 
-Json series(const std::vector<StepRow>& rows, size_t probes) {
+// The flattened per-body forces of one row as a list of vectors [[fx, fy(, fz)], ...].
+// The summary's tail: the last fifth of the run (the validation's averaging window).
+constexpr double tail_fraction = 0.2;
+
+Json body_vectors(const std::vector<double>& f, int dim) {
+  Json out = Json::array();
+  for (size_t k = 0; k + size_t(dim) <= f.size(); k += size_t(dim))
+    out.push_back(std::vector<double>(f.begin() + long(k), f.begin() + long(k) + dim));
+  return out;
+}
+
+Json series(const std::vector<StepRow>& rows, size_t probes, int dim) {
   std::vector<const StepRow*> m;
   for (auto& r : rows)
     if (r.measured) m.push_back(&r);
@@ -221,6 +234,7 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
                         "potential_energy", "v_max", "step_wall_s"};
   for (auto k : keys) s[k] = Json::array();
   s["probe_pressure"] = Json::array();
+  s["wall_force"] = Json::array();
   s["rejections"] = Json::array();
   bool has_div = false, has_front = false;
   bool has_div_solve = false;
@@ -246,6 +260,7 @@ Json series(const std::vector<StepRow>& rows, size_t probes) {
     s["v_max"].push_back(r.m.v_max);
     s["step_wall_s"].push_back(r.seconds.solver());
     s["probe_pressure"].push_back(r.m.probe_pressure);
+    s["wall_force"].push_back(body_vectors(r.wall_force, dim));
     s["rejections"].push_back(r.rejections);
     if (has_div) s["divergence_fraction"].push_back(r.divergence_fraction);
     if (has_div_solve) s["divergence_iterations"].push_back(r.divergence_iterations), s["divergence_error"].push_back(r.divergence_error);
@@ -297,7 +312,7 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   r["fluid_particles"] = fluid;
   r["boundary_particles"] = boundary;
   r["seed"] = sc.seed;
-  r["boundary"] = {{"volume", sc.boundary_volume}, {"layers", boundary_layers}};
+  r["boundary"] = {{"volume", sc.boundary_volume}, {"pressure", sc.boundary_pressure}, {"layers", boundary_layers}};
   r["jitter"] = sc.jitter;
   r["physics"] = {{"rest_density", sc.rest_density}, {"gravity", sc.gravity}, {"viscosity", sc.viscosity},
                   {"kernel", kernel_name(sc.kernel)}};
@@ -451,7 +466,45 @@ Json run_dim(const RunSpec& spec) {
   }
   result["warnings"] = warnings;
   result["samples"] = windows(rec.rows, sc.t_end, sc.samples);
-  result["series"] = series(rec.rows, probes.size());
+  result["series"] = series(rec.rows, probes.size(), D);
+  // The fluid's force on each body, mean over the measured steps, beside the fluid's weight.
+  {
+    std::vector<double> mean(size_t(s.boundary.bodies) * D, 0.0);
+    size_t nm = 0;
+    for (auto& r : rec.rows)
+      if (r.measured && r.wall_force.size() == mean.size()) {
+        ++nm;
+        for (size_t k = 0; k < mean.size(); ++k) mean[k] += r.wall_force[k];
+      }
+    for (auto& v : mean) v /= double(std::max<size_t>(nm, 1));
+    Json names = Json::array({"container"});
+    for (Index k = 1; k < s.boundary.bodies; ++k) names.push_back("obstacle " + std::to_string(k));
+    result["summary"]["wall_force"] = {{"bodies", names}, {"mean", body_vectors(mean, D)}};
+    // The last fifth of the run: time averages over every measured step, each weighted by its
+    // dt (the series are decimated, and the incompressible solvers' pressure changes from step
+    // to step with the iteration count and the step: a decimated or per-step mean aliases; the
+    // time average of the wall force is what the fluid's momentum balance fixes).
+    const double t_from = (1 - tail_fraction) * s.t;
+    std::vector<double> tail_force(mean.size(), 0.0), tail_probe(probes.size(), 0.0);
+    size_t nt = 0;
+    double tw = 0;
+    for (auto& r : rec.rows)
+      if (r.measured && r.t_start >= t_from && r.wall_force.size() == mean.size()) {
+        ++nt;
+        tw += r.dt;
+        for (size_t k = 0; k < mean.size(); ++k) tail_force[k] += r.dt * r.wall_force[k];
+        for (size_t k = 0; k < probes.size() && k < r.m.probe_pressure.size(); ++k) tail_probe[k] += r.dt * r.m.probe_pressure[k];
+      }
+    for (auto& v : tail_force) v = tw > 0 ? v / tw : 0.0;
+    for (auto& v : tail_probe) v = tw > 0 ? v / tw : 0.0;
+    result["summary"]["tail"] = {{"fraction", tail_fraction},
+                                 {"t_from", t_from},
+                                 {"measured_steps", nt},
+                                 {"probe_pressure_mean", tail_probe},
+                                 {"wall_force_mean", body_vectors(tail_force, D)}};
+    result["summary"]["fluid_mass"] = double(s.mass) * double(s.fluid.size());
+    result["summary"]["fluid_weight"] = double(s.mass) * double(s.fluid.size()) * double(s.gravity.norm());
+  }
   result["snapshots"] = snapshot_files;
   return result;
 }

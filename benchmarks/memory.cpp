@@ -45,10 +45,14 @@ MemoryEstimate estimate_dim(const Scenario& sc) {
                 + 2 * fb * I        // fb indices and their query buffer
                 + 3 * V + R         // a_other, a_pressure, pass scratch; the gradients' boundary sum
                 + nf * R            // the step's dW/dr / r per fluid pair
+                + fb * R            // ... and per fluid-boundary pair
+                + fb * 2 * (I + R)  // the walls' transpose of fb: fluid index and weight (fill, copy)
                 + 2 * V + 6 * R;    // the solver's own arrays (generic, see memory.hpp)
   // Boundary: x, volume, psi, sorted slot, and the boundary grid's query buffer, which first
   // holds the boundary-boundary lists (at most nf per particle).
-  e.per_boundary = V + 2 * R + I + nf * I;
+  // The walls' pressure field adds an offset, the hydrostatic term, pr_b, the body and the
+  // active list per boundary particle (common/walls.hpp).
+  e.per_boundary = V + 2 * R + I + nf * I + 3 * I + 2 * R + I;
   // Grid cells of size h (2 dx) over the container, at most 4 n + 4096 (neighbour_search.cpp).
   double cells = 1;
   for (int d = 0; d < D; ++d) cells *= std::floor((sc.container.max[d] - sc.container.min[d]) / (2 * double(dx))) + 3;

@@ -85,11 +85,25 @@ double potential_energy(const State<D>& s) {
 }
 
 template <int D>
+double probe_completeness(const State<D>& s, const Vec<D>& x) {
+  double fluid = 0, wall = 0;
+  s.fluid_grid().for_each_near(x, [&](Index j) {
+    fluid += double(s.mass / s.fluid.rho[j] * s.kernel.W((x - s.fluid.x[j]).norm()));
+  });
+  s.boundary_grid().for_each_near(x, [&](Index b) {
+    wall += double(s.boundary.volume[b] * s.kernel.W((x - s.boundary.x[b]).norm()));
+  });
+  return fluid / std::max(1.0 - wall, 1e-3);
+}
+
+template <int D>
 double probe_pressure(const State<D>& s, const Vec<D>& x) {
+  if (probe_completeness(s, x) < probe_completeness_min) return 0.0;
   double num = 0, den = 0;
   s.fluid_grid().for_each_near(x, [&](Index j) {
     const Real w = s.mass / s.fluid.rho[j] * s.kernel.W((x - s.fluid.x[j]).norm());
-    num += double(w) * s.fluid.p[j];
+    const double hydro = double(s.fluid.rho[j]) * double(s.gravity.dot(x - s.fluid.x[j]));
+    num += double(w) * (double(s.fluid.p[j]) + hydro);
     den += double(w);
   });
   // Sum order is the grid's cell order: deterministic.
@@ -175,6 +189,7 @@ StepMetrics measure_state(const State<D>& s, const std::vector<Vec<D>>& probes, 
   template double kinetic_energy<D>(const State<D>&);                                          \
   template double potential_energy<D>(const State<D>&);                                        \
   template double probe_pressure<D>(const State<D>&, const Vec<D>&);                           \
+  template double probe_completeness<D>(const State<D>&, const Vec<D>&);                       \
   template double front_position<D>(const State<D>&, const FrontGauge&);                       \
   template double column_height<D>(const State<D>&, const FrontGauge&);                        \
   template std::string position_divergence<D>(const State<D>&);                                \

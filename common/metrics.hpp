@@ -68,7 +68,20 @@ double front_position(const State<D>& s, const FrontGauge& g);
 template <int D>
 double column_height(const State<D>& s, const FrontGauge& g);
 
-// Shepard-normalised SPH interpolation of the fluid pressure at x: 0 where no fluid is near.
+// The pressure probe (DESIGN section 5), one estimator for every solver and wall option: the
+// Shepard-normalised kernel average of the fluid's pressure carried to x by the body force,
+//   p(x) = sum_f V_f W(x - x_f) (p_f + rho_f g.(x - x_f)) / sum_f V_f W(x - x_f),  V_f = m / rho_f
+// (Adami et al. 2012's wall extrapolation evaluated at x: a probe on a wall reads the pressure
+// there, not the first fluid row's), where the fluid covers enough of the probe's support:
+// probe_completeness(x) >= probe_completeness_min, else 0 (a dry sensor reads the ambient 0).
+// The completeness is the fluid's share of the part of the support that the walls leave,
+//   sum_f V_f W(x - x_f) / (1 - sum_b V_b W(x - x_b)),
+// about 1 inside the fluid and at a wetted wall, about 0.5 at the free surface, 0 where dry;
+// the threshold 0.5 is DualSPHysics' MeasureTool `kclimit` (its kernel sum, which counts the
+// fluid only, is about 0.5 at a wall: here the wall's volume is taken out of the support).
+inline constexpr double probe_completeness_min = 0.5;
+template <int D>
+double probe_completeness(const State<D>& s, const Vec<D>& x);
 template <int D>
 double probe_pressure(const State<D>& s, const Vec<D>& x);
 

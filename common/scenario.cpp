@@ -199,6 +199,8 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
   if (auto b = r.optional_object("boundary")) {
     const std::string def = "lattice";
     s.boundary_volume = b->enumeration("volume", {"lattice", "akinci"}, &def);
+    const std::string def_pressure = s.boundary_pressure;
+    s.boundary_pressure = b->enumeration("pressure", {"mirror", "extrapolate"}, &def_pressure);
   }
   if (auto p = r.optional_object("physics")) {
     s.rest_density = p->number_or("rest_density", 1000.0, 0.0, inf, true);

@@ -51,6 +51,7 @@ struct Scenario {
   double jitter = 0;                   // fraction of dx
   unsigned long long seed = 0;
   std::string boundary_volume = "lattice";  // "lattice" | "akinci", see setup.hpp
+  std::string boundary_pressure = "extrapolate";  // "mirror" | "extrapolate", see common/walls.hpp
   double rest_density = 1000;
   std::vector<double> gravity;
   double viscosity = 0.001;

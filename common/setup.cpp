@@ -226,11 +226,15 @@ State<D> build_state(const Scenario& sc) {
   s.boundary.x = sample_container<D>(s.container, s.dx, boundary_layers);
   const bool lattice = sc.boundary_volume == "lattice";
   if (lattice) s.boundary.volume.assign(s.boundary.x.size(), boundary_cell_volume<D>(s.container, s.dx));
-  for (auto& o : obstacles)
-    for (auto& p : sample_obstacle<D>(o, s.dx, boundary_layers)) {
+  s.boundary.body.assign(s.boundary.x.size(), 0);
+  for (size_t k = 0; k < obstacles.size(); ++k)
+    for (auto& p : sample_obstacle<D>(obstacles[k], s.dx, boundary_layers)) {
       s.boundary.x.push_back(p);
-      if (lattice) s.boundary.volume.push_back(boundary_cell_volume<D>(o, s.dx));
+      s.boundary.body.push_back(Index(k + 1));
+      if (lattice) s.boundary.volume.push_back(boundary_cell_volume<D>(obstacles[k], s.dx));
     }
+  s.boundary.bodies = Index(obstacles.size() + 1);
+  s.wall_pressure = sc.boundary_pressure == "mirror" ? WallPressureMode::mirror : WallPressureMode::extrapolate;
   s.init_boundary();
   s.update_neighbours();
   s.speed_limit = Real(speed_limit_factor * scene_speed_scale(sc));

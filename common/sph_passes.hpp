@@ -47,10 +47,13 @@ template <int D>
 struct StepGradients {
   std::vector<Real> ff;          // dW/dr / r of each fluid pair at x, parallel to State::ff.indices
   std::vector<Vec<D>> boundary;  // sum_b psi_b gradW_ib at x, per fluid particle
+  std::vector<Real> fb;          // dW/dr / r of each fluid-boundary pair at x, parallel to State::fb.indices
 
   // Whether these are sized for s's current lists (a list rebuild without a new density pass
   // leaves them stale; this catches it whenever the pair count changed).
-  bool fits(const State<D>& s) const { return ff.size() == s.ff.total() && boundary.size() == size_t(s.fluid.size()); }
+  bool fits(const State<D>& s) const {
+    return ff.size() == s.ff.total() && fb.size() == s.fb.total() && boundary.size() == size_t(s.fluid.size());
+  }
 };
 
 // The density pass: rho_i = sum_j m W_ij + sum_b psi_b W_ib, self included. The same walk over
@@ -72,11 +75,14 @@ inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Re
   const Real* psi = s.boundary.psi.data();
   const Real W0 = s.kernel.W0();
   Real* g_ff = nullptr;
+  Real* g_fb = nullptr;
   Vec<D>* g_b = nullptr;
   if constexpr (with_grad) {
     grad->ff.resize(s.ff.total());
+    grad->fb.resize(s.fb.total());
     grad->boundary.resize(size_t(s.fluid.size()));
     g_ff = grad->ff.data();
+    g_fb = grad->fb.data();
     g_b = grad->boundary.data();
   }
   s.kernel.visit([&](const auto& K) {
@@ -90,10 +96,15 @@ inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Re
       });
       Real bnd = 0, bnd_div = 0;
       Vec<D> bnd_grad = Vec<D>::Zero();
+      Index kb = s.fb.offsets[i];
       for_neighbours(s.fb, i, x[i], xb, [&](Index b, const Vec<D>& xib, Real rib) {
         bnd += psi[b] * K.W(rib);
         if constexpr (with_div) bnd_div += (psi[b] * K.dW_over_r(rib)) * v[i].dot(xib);
-        if constexpr (with_grad) bnd_grad += (psi[b] * K.dW_over_r(rib)) * xib;
+        if constexpr (with_grad) {
+          const Real g = K.dW_over_r(rib);
+          g_fb[kb++] = g;
+          bnd_grad += (psi[b] * g) * xib;
+        }
       });
       rho[i] = s.mass * fluid + bnd;
       if constexpr (with_div) div[i] = s.mass * fluid_div + bnd_div;
@@ -142,23 +153,58 @@ inline void non_pressure_acceleration(const State<D>& s, const StepGradients<D>&
   });
 }
 
-// a_i = -sum_j m (pr_i + pr_j) gradW_ij - sum_b psi_b (2 pr_i) gradW_ib at the start-of-step
-// positions, pr = p / rho^2 given per particle, the boundary carrying the mirrored pressure and
-// density of i [AIAT12 eq. 10]; the gradients are the step's (StepGradients), so the pass
-// evaluates no kernel. then(i) runs right after a_i is written, in the same loop (a caller's
+// a_i = -sum_j m (pr_i + pr_j) gradW_ij - sum_b psi_b (pr_i + pr_b) gradW_ib at the start-of-step
+// positions, pr = p / rho^2 given per particle; the walls' pr_b is i's own (the mirror, this
+// overload: 2 pr_i) or given per wall particle (the next overload; common/walls.hpp says which
+// is which and why); the gradients are the step's (StepGradients), so the pass evaluates no
+// kernel. then(i) runs right after a_i is written, in the same loop (a caller's
 // per-particle work on slot i that would otherwise be a pass of its own).
 template <int D, class Then>
 inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, Vec<D>* a, Then&& then) {
+  pressure_force(s, grad, pr, nullptr, a, then);
+}
+
+// The same with the walls' pressure given: pr_wall[b] = p_b / rho_b^2 per boundary particle
+// (common/walls.hpp, boundary.pressure = extrapolate) in the pair term psi_b (pr_i + pr_b)
+// gradW_ib; nullptr: the mirror, pr_b = pr_i.
+template <int D, class Then>
+inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall, Vec<D>* a,
+                           Then&& then) {
   SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
   const Vec<D>* x = s.fluid.x.data();
+  const Vec<D>* xb = s.boundary.x.data();
+  const Real* psi = s.boundary.psi.data();
   const Real* g = grad.ff.data();
+  const Real* gfb = grad.fb.data();
   const Vec<D>* g_b = grad.boundary.data();
   parallel_for(s.fluid.size(), [&](Index i) {
     const Real pi = pr[i];
     Vec<D> fluid = Vec<D>::Zero();
     for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { fluid += ((pi + pr[j]) * g[k]) * xij; });
-    a[i] = -s.mass * fluid - (Real(2) * pi) * g_b[i];
+    if (pr_wall) {
+      Vec<D> wall = Vec<D>::Zero();
+      for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { wall += (psi[b] * pr_wall[b] * gfb[k]) * xib; });
+      a[i] = -s.mass * fluid - pi * g_b[i] - wall;
+    } else {
+      a[i] = -s.mass * fluid - (Real(2) * pi) * g_b[i];
+    }
     then(i);
+  });
+}
+
+// The walls' share of the pressure acceleration alone, -sum_b psi_b pr_b gradW_ib, added to a
+// (DFSPH's hydrostatic wall term, which its increments do not carry).
+template <int D>
+inline void add_wall_pressure_acceleration(const State<D>& s, const StepGradients<D>& grad, const Real* pr_wall, Vec<D>* a) {
+  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
+  const Vec<D>* x = s.fluid.x.data();
+  const Vec<D>* xb = s.boundary.x.data();
+  const Real* psi = s.boundary.psi.data();
+  const Real* gfb = grad.fb.data();
+  parallel_for(s.fluid.size(), [&](Index i) {
+    Vec<D> wall = Vec<D>::Zero();
+    for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { wall += (psi[b] * pr_wall[b] * gfb[k]) * xib; });
+    a[i] -= wall;
   });
 }
 

@@ -38,6 +38,8 @@ void State<D>::init_boundary() {
   // it in memory order (and the grid needs no indirection).
   const std::vector<Index>& order = m_boundary_grid.cell_order();
   if (boundary.volume.size() == boundary.x.size()) permute_array(boundary.volume, order);
+  if (boundary.body.size() != boundary.x.size()) boundary.body.assign(boundary.x.size(), 0);
+  permute_array(boundary.body, order);
   permute_array(boundary.x, order);
   m_boundary_grid.adopt_cell_order(boundary.x.data());
   NeighbourList bb;

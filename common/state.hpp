@@ -31,8 +31,16 @@ struct BoundaryParticles {
   std::vector<Vec<D>> x;     // position [m]
   std::vector<Real> volume;  // Akinci volume V_b [m^D]
   std::vector<Real> psi;     // rho0 V_b [kg]
+  // The body each particle belongs to: 0 the container, k the k-th obstacle (scenario order).
+  // Empty means every particle is the container's (init_boundary fills it).
+  std::vector<Index> body;
+  Index bodies = 1;          // the container and the obstacles
   Index size() const { return Index(x.size()); }
 };
+
+// How the walls carry pressure in the pressure force (scenario key boundary.pressure; see
+// common/walls.hpp): the fluid particle's own pressure mirrored, or Adami's extrapolation.
+enum class WallPressureMode { mirror, extrapolate };
 
 template <int D>
 struct State {
@@ -43,6 +51,7 @@ struct State {
   Real rho0 = 1000;        // rest density [kg/m^3]
   Real viscosity = 0;      // kinematic viscosity nu [m^2/s]
   Vec<D> gravity = Vec<D>::Zero();
+  WallPressureMode wall_pressure = WallPressureMode::extrapolate;
   Box<D> container;
   Index prototype_neighbours = 0;  // neighbours of a particle inside the full rest lattice
   // A particle faster than this has diverged (position_divergence): speed_limit_factor times the

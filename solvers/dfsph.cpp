@@ -41,6 +41,7 @@ class Dfsph final : public Solver<D> {
     m_v_star.resize(count);
     m_a_inc.resize(count);
     m_sum.resize(count);
+    m_total.resize(count);
     m_warm_density.resize(count, Real(0));  // per particle id (ids are 0..n-1)
     m_warm_divergence.resize(count, Real(0));
     this->m_pass_scratch.resize(count);
@@ -65,8 +66,10 @@ class Dfsph final : public Solver<D> {
       a_p[i].setZero();
     });
     // v* and a_p take the increments' force; the solve's sum takes the increments.
+    // The walls carry the increments' extrapolated pressure (linear: no hydrostatic term; the
+    // increments are >= 0, so it is >= 0), the hydrostatic term being applied once, below.
     const auto apply = [&] {
-      pressure_force(s, grad, inc, a_inc, [&](Index i) {
+      pressure_force(s, grad, inc, this->wall_pr(s, inc, rho, false), a_inc, [&](Index i) {
         a_p[i] += a_inc[i];
         v_star[i] += dt * a_inc[i];
         sum[i] += inc[i];
@@ -120,12 +123,24 @@ class Dfsph final : public Solver<D> {
             if (!last) apply();
           });
       keep(m_warm_divergence, dt);
+      std::copy(sum, sum + n, m_total.data());
       report.divergence_iterations = o.iterations;
       report.divergence_error = o.error;
       report.divergence_max_iterations_hit = o.max_iterations_hit;
     }
 
+    if (!m_divergence_solve) std::fill(m_total.begin(), m_total.end(), Real(0));
     parallel_for(n, [&](Index i) { v_star[i] += dt * a_other[i]; });
+    // The walls' hydrostatic pressure (boundary.pressure = extrapolate), once per step, with the
+    // body force it balances: the density solve's increments carry only the linear part.
+    if (s.wall_pressure == WallPressureMode::extrapolate) {
+      std::fill(a_inc, a_inc + n, Vec<D>::Zero());
+      add_wall_pressure_acceleration(s, grad, this->m_walls.update(s, nullptr, nullptr, true), a_inc);
+      parallel_for(n, [&](Index i) {
+        a_p[i] += a_inc[i];
+        v_star[i] += dt * a_inc[i];
+      });
+    }
     warm_start(m_warm_density, Real(1), true);
     const Real inv_dt2 = inv_dt * inv_dt;
     const IterationOutcome o = iterate(
@@ -141,9 +156,16 @@ class Dfsph final : public Solver<D> {
           if (!last) apply();
         });
     keep(m_warm_density, Real(1));
-    // The density solve's pressure, p = pr rho^2 (what probes and snapshots show).
+    // The pressure as it acts: both solves' pr summed, p = pr rho^2 (what probes, snapshots and
+    // the wall force show).
     Real* p = s.fluid.p.data();
-    parallel_for(n, [&](Index i) { p[i] = sum[i] * rho[i] * rho[i]; });
+    Real* total = m_total.data();
+    parallel_for(n, [&](Index i) {
+      total[i] += sum[i];
+      p[i] = total[i] * rho[i] * rho[i];
+    });
+    this->m_final_pr = total;
+    this->m_final_rho = rho;
     report.iterations = o.iterations;
     report.solver_error = o.error;
     report.max_iterations_hit = o.max_iterations_hit;
@@ -155,7 +177,7 @@ class Dfsph final : public Solver<D> {
   IterationControl m_density, m_divergence;
   bool m_divergence_solve;
   double m_diag_floor;
-  std::vector<Real> m_inv_diag, m_sum, m_warm_density, m_warm_divergence;
+  std::vector<Real> m_inv_diag, m_sum, m_total, m_warm_density, m_warm_divergence;
   std::vector<Vec<D>> m_v_star, m_a_inc;
 };
 

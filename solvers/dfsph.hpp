@@ -12,7 +12,11 @@
 //       rho*_i = rho_i + dt Drho_i/Dt(v*);  pr_i += max(rho*_i - rho0, 0) / (dt^2 D_i);
 //       v* += dt a_p(pr increments)                                                 [BK17 Alg. 3]
 //     until the stop rule's max(rho* - rho0, 0) / rho0 is at most max_density_error.
-// The integrated pressure acceleration is the sum of every increment's, so v(t + dt) = v*.
+// The integrated pressure acceleration is the sum of every increment's, so v(t + dt) = v*; the
+// pressure the step reports (probes, snapshots, the wall force) is the sum of both solves', the
+// pressure as it acts. With extrapolated walls (common/walls.hpp) the increments' walls carry the
+// increments' extrapolation (linear) and the walls' hydrostatic term is applied once, with the
+// body force, before the density solve.
 // Each solve is warm-started from the previous step's sums (per particle id), halved and only
 // where this step's v* compresses: the increments are clamped to push only (as SPlisHSPlasH's),
 // so an overshoot cannot be taken back; the papers' full previous sums diverged on a settling

@@ -66,7 +66,7 @@ class Iisph final : public Solver<D> {
     Real* p_next = m_p_next.data();
     Real* pr_next = m_pr_next.data();
     const auto step = [&] {
-      pressure_force(s, this->m_grad, pr, a_p, [](Index) {});
+      this->pressure_force_walls(s, pr, rho, a_p, [](Index) {});
       const SumsAndMax<1> e = deterministic_reduce(n, SumsAndMax<1>{}, [&](SumsAndMax<1>& a, Index i) {
         const Real rho_l = rho_adv[i] + dt2 * density_rate_at(s, this->m_grad, a_p, i);
         const double c = double(compression_error(rho_l, rho0));
@@ -90,6 +90,8 @@ class Iisph final : public Solver<D> {
     report.max_iterations_hit = o.max_iterations_hit;
     report.iteration_diverged = o.diverged;
     report.compression_max = o.last.max;
+    this->m_final_pr = pr;
+    this->m_final_rho = rho;
   }
 
  private:

@@ -97,9 +97,9 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
   // the next iteration's v* and x* in the same loop.
   const auto finish = [&](bool last) {
     if (last)
-      pressure_force(s, this->m_grad, pr, a_p, [](Index) {});
+      this->pressure_force_walls(s, pr, rho_pred, a_p, [](Index) {});
     else
-      pressure_force(s, this->m_grad, pr, a_p, predict);
+      this->pressure_force_walls(s, pr, rho_pred, a_p, predict);
   };
   const IterationOutcome o = iterate(m_control, step, finish);
   // The density of this step's end is predicted by the last iteration; the shared rho keeps
@@ -109,6 +109,8 @@ void PredictorCorrector<D>::solve_pressure(State<D>& s, Real dt, PressureReport&
   report.max_iterations_hit = o.max_iterations_hit;
   report.iteration_diverged = o.diverged;
   report.compression_max = o.last.max;
+  this->m_final_pr = pr;
+  this->m_final_rho = rho_pred;
 }
 
 template class PredictorCorrector<2>;

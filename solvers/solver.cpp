@@ -70,6 +70,7 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   r.seconds.neighbour_search = since(t0);
 
   compute_density_and_gradients(s, m_grad);
+  if (s.wall_pressure == WallPressureMode::extrapolate) m_walls.prepare(s);
   r.seconds.non_pressure = since(t0);
 
   r.density = density_errors(s);
@@ -142,6 +143,11 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   else if (may_reject)
     m_dt_cap = std::min(m_dt_cap * rule.dt_growth, 1e30);
   r.seconds.pressure_solve = since(t0);
+  if (observer) {
+    SPH_CHECK(m_final_pr && m_final_rho, "the solver did not name the pressure it applied");
+    r.wall_force = wall_force(s, m_grad, m_final_pr, wall_pr(s, m_final_pr, m_final_rho));
+    r.seconds.measure += since(t0);
+  }
 
   integrate(s, m_a_other.data(), m_a_pressure.data(), r.dt);
   s.t = step_reaches_stop(s.t, r.dt, rule.t_stop) ? rule.t_stop : s.t + r.dt;
@@ -149,6 +155,26 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   r.seconds.integrate = since(t0);
   return r;
 }
+
+template <int D>
+std::vector<double> wall_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall) {
+  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
+  std::vector<double> f(size_t(s.boundary.bodies) * D, 0.0);
+  const Real* psi = s.boundary.psi.data();
+  const Index* body = s.boundary.body.data();
+  const Real* g = grad.fb.data();
+  // One sequential pass over the fluid-boundary pairs, in list order: deterministic.
+  for (Index i = 0; i < s.fluid.size(); ++i)
+    for_pairs(s.fb, i, s.fluid.x[i], s.boundary.x.data(), [&](Index k, Index b, const Vec<D>& xib) {
+      const double c = double(s.mass) * double(psi[b]) * double(pr[i] + (pr_wall ? pr_wall[b] : pr[i])) * double(g[k]);
+      double* fb = f.data() + size_t(body[b]) * D;
+      for (int d = 0; d < D; ++d) fb[d] += c * double(xib[d]);
+    });
+  return f;
+}
+
+template std::vector<double> wall_force<2>(const State<2>&, const StepGradients<2>&, const Real*, const Real*);
+template std::vector<double> wall_force<3>(const State<3>&, const StepGradients<3>&, const Real*, const Real*);
 
 template class Solver<2>;
 template class Solver<3>;

@@ -15,6 +15,7 @@
 #include "common/metrics.hpp"
 #include "common/sph_passes.hpp"
 #include "common/state.hpp"
+#include "common/walls.hpp"
 
 namespace sph {
 
@@ -104,6 +105,14 @@ struct PressureReport {
   int rejected_iterations = 0;
 };
 
+// The force of the fluid on each body (the container, then the obstacles) [N; 2D: N per metre
+// of depth]: the reaction of the boundary terms of the pressure acceleration the step applies,
+//   F_body = sum_i sum_{b in body} m psi_b (pr_i + pr_b) gradW_ib
+// (the walls are free-slip: no viscous term acts between fluid and wall). Flattened: body k's
+// component d at k * D + d.
+template <int D>
+std::vector<double> wall_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall);
+
 struct PhaseSeconds {
   double neighbour_search = 0, non_pressure = 0, pressure_solve = 0, integrate = 0, measure = 0;
   double solver() const { return neighbour_search + non_pressure + pressure_solve + integrate; }
@@ -117,6 +126,9 @@ struct StepResult {
   PressureReport pressure;
   PhaseSeconds seconds;
   DensityErrors density;  // of the start-of-step state (always measured: divergence test)
+  // The fluid's force on each body under the accepted solve (wall_force), on steps the observer
+  // measured; empty otherwise.
+  std::vector<double> wall_force;
 };
 
 // Called in the middle of a step with the start-of-step state (after neighbours and density).
@@ -161,6 +173,23 @@ class Solver {
   std::vector<Vec<D>> m_a_pressure;  // pressure acceleration [m/s^2]
   StepGradients<D> m_grad;           // the step's kernel gradients at the start-of-step positions
   std::vector<Real> m_pass_scratch;  // p / rho^2 per particle, for the pressure-force pass
+  WallPressureField<D> m_walls;      // the walls' pressure (boundary.pressure = extrapolate)
+  // Set by solve_pressure before it returns: pr = p / rho^2 per fluid particle of the pressure
+  // acceleration it leaves in m_a_pressure (the sum of every solve of the step), and the
+  // density pr was made with (what the wall force and the walls' pressure are measured from).
+  const Real* m_final_pr = nullptr;
+  const Real* m_final_rho = nullptr;
+
+  // The walls' pr_b for a pressure-force pass of pr (rho as WallPressureField::update), or
+  // nullptr under the mirror.
+  const Real* wall_pr(const State<D>& s, const Real* pr, const Real* rho, bool hydrostatic = true) {
+    return s.wall_pressure == WallPressureMode::extrapolate ? m_walls.update(s, pr, rho, hydrostatic) : nullptr;
+  }
+  // pressure_force of pr with the walls of s.wall_pressure.
+  template <class Then>
+  void pressure_force_walls(const State<D>& s, const Real* pr, const Real* rho, Vec<D>* a, Then&& then) {
+    pressure_force(s, m_grad, pr, wall_pr(s, pr, rho), a, then);
+  }
 
  private:
   // free_dt (uncapped_dt) under the carried cap and its floor (adaptive steps only).

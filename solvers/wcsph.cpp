@@ -60,7 +60,9 @@ class Wcsph final : public Solver<D> {
       p[i] = wcsph_pressure(rho[i], rho0, B, gamma);  // [BT07 eq. 6]
       pr[i] = p[i] / (rho[i] * rho[i]);
     });
-    pressure_force(s, this->m_grad, pr, this->m_a_pressure.data(), [](Index) {});
+    this->pressure_force_walls(s, pr, rho, this->m_a_pressure.data(), [](Index) {});
+    this->m_final_pr = pr;
+    this->m_final_rho = rho;
   }
   Real dt_bound(const State<D>& s, Real v_max, const TimeStepRule& rule) const override {
     return rule.cfl * s.dx / (Real(m_c) + v_max);

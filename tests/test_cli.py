@@ -333,6 +333,8 @@ BAD_INPUT = [
     Case("time.max_rejections negative", edit("/time/max_rejections", -1), pointer="/time/max_rejections"),
     Case("time.reject_compression zero", edit("/time/reject_compression", 0), pointer="/time/reject_compression"),
     Case("time.adapt unknown", edit("/time/adapt", "always"), pointer="/time/adapt"),
+    Case("boundary.pressure unknown", edit("/boundary/pressure", "adami"), pointer="/boundary/pressure"),
+    Case("boundary.pressure wrong type", edit("/boundary/pressure", 1), pointer="/boundary/pressure"),
     Case("time.iterations_low zero", edit("/time/iterations_low", 0), pointer="/time/iterations_low"),
     Case("time.iterations_high below iterations_low", edit("/time/iterations_low", 8, "/time/iterations_high", 4),
          pointer="/time/iterations_high", schema=False),

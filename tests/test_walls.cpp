@@ -1,0 +1,182 @@
+// The walls' pressure, the wall force and the pressure probe against the analytic hydrostatic
+// field p = rho0 |g| (H - y) imposed on a tank's rest lattice (common/walls.hpp, metrics.hpp).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/metrics.hpp"
+#include "common/setup.hpp"
+#include "common/sph_passes.hpp"
+#include "common/walls.hpp"
+#include "solvers/solver.hpp"
+
+using namespace sph;
+
+namespace {
+
+constexpr double rho0 = 1000, g = 9.81;
+
+Json tank(int dim, double H, double dx, const std::string& walls) {
+  Json j = dim == 2 ? Json::parse(R"({"schema": "sphbench.scenario/1", "name": "t", "dimension": 2,
+      "container": {"min": [0, 0], "max": [0.4, 0.6]}, "fluid": [{"min": [0, 0], "max": [0.4, 0.3]}],
+      "time": {"end": 0.1}})")
+                    : Json::parse(R"({"schema": "sphbench.scenario/1", "name": "t", "dimension": 3,
+      "container": {"min": [0, 0, 0], "max": [0.2, 0.4, 0.16]}, "fluid": [{"min": [0, 0, 0], "max": [0.2, 0.3, 0.16]}],
+      "time": {"end": 0.1}})");
+  j["fluid"][0]["max"][1] = H;
+  j["spacing"] = dx;
+  j["boundary"] = {{"pressure", walls}};
+  return j;
+}
+
+// The state with the hydrostatic field imposed: rho = rho0, p = rho0 g (H - y), and the step's
+// gradients; H is the fluid's surface (the top of its box).
+template <int D>
+State<D> hydrostatic_state(const Json& j, double H, StepGradients<D>& grad) {
+  State<D> s = build_state<D>(parse_scenario(j, "inline.json"));
+  s.update_neighbours();
+  compute_density_and_gradients(s, grad);
+  for (Index i = 0; i < s.fluid.size(); ++i) {
+    s.fluid.rho[i] = s.rho0;
+    s.fluid.p[i] = Real(rho0 * g * (H - s.fluid.x[i][1]));
+  }
+  return s;
+}
+
+template <int D>
+std::vector<Real> pr_of(const State<D>& s) {
+  std::vector<Real> pr(size_t(s.fluid.size()));
+  for (Index i = 0; i < s.fluid.size(); ++i) pr[size_t(i)] = s.fluid.p[i] / (s.fluid.rho[i] * s.fluid.rho[i]);
+  return pr;
+}
+
+// A wall particle's extrapolated pressure continues the hydrostatic field into the wall:
+// rho0 g (H - y_b) at every wall particle below the surface by a support radius (above, the
+// hydrostatic term is held at zero by design), to rounding.
+template <int D>
+void check_extrapolation() {
+  const double H = 0.3, dx = 0.02;
+  StepGradients<D> grad;
+  State<D> s = hydrostatic_state<D>(tank(D, H, dx, "extrapolate"), H, grad);
+  const std::vector<Real> pr = pr_of(s);
+  WallPressureField<D> walls;
+  walls.prepare(s);
+  walls.update(s, pr.data(), s.fluid.rho.data(), true);
+  int checked = 0;
+  // Wetted: a fluid neighbour inside the support (the lists also hold pairs at exactly h,
+  // where the kernel and its gradient vanish: such a wall particle takes part in no force).
+  std::vector<bool> wet(size_t(s.boundary.size()), false);
+  for (Index i = 0; i < s.fluid.size(); ++i)
+    for (Index b : s.fb.row(i))
+      if ((s.fluid.x[i] - s.boundary.x[size_t(b)]).norm() < Real(0.999) * s.h) wet[size_t(b)] = true;
+  for (Index b = 0; b < s.boundary.size(); ++b) {
+    const double y = s.boundary.x[size_t(b)][1];
+    if (!wet[size_t(b)] || y > H - s.h) continue;
+    EXPECT_NEAR(walls.pressure(s, b), rho0 * g * (H - y), 1e-4 * rho0 * g * H) << "D=" << D << " wall particle at y = " << y;
+    ++checked;
+  }
+  EXPECT_GT(checked, 20);
+}
+
+TEST(WallPressure, ExtrapolationContinuesTheHydrostaticField) {
+  check_extrapolation<2>();
+  check_extrapolation<3>();
+}
+
+// The kernel's gradient moment on the rest lattice, -sum_j x_j,0^2 (dW/dr / r)_j dx^D over the
+// prototype's neighbours: 1 in the continuum; on the lattice at h = 2 dx (cubic spline) 1.0131
+// in 2D and 1.0200 in 3D. The discrete pressure gradient of a linear field is this factor times
+// the field's: an imposed hydrostatic field pushes on the walls by this factor times the weight
+// (and the fluid settles where its discrete gradient balances gravity, at 1/c of it).
+template <int D>
+double gradient_moment(const Kernel<D>& K, double dx) {
+  double c = 0;
+  for (auto& xj : prototype_neighbours<D>(Real(dx), K.h)) {
+    const Real r = xj.norm();
+    c -= double(xj[0]) * double(xj[0]) * double(K.dW_over_r(r)) * std::pow(dx, D);
+  }
+  return c;
+}
+
+// The fluid's force on the container of a tank carrying the hydrostatic field: along gravity,
+// the weight times the lattice's gradient moment (the same force the fluid's own pressure
+// gradient exerts on it), nothing across it (the tank is symmetric), with the extrapolated
+// walls; the mirror misses the body force's pressure between the first row and the wall.
+template <int D>
+void check_wall_force(double dx, double tolerance) {
+  const double H = 0.3;
+  StepGradients<D> grad;
+  State<D> s = hydrostatic_state<D>(tank(D, H, dx, "extrapolate"), H, grad);
+  WallPressureField<D> walls;
+  walls.prepare(s);
+  const std::vector<Real> pr = pr_of(s);
+  const Real* pr_wall = walls.update(s, pr.data(), s.fluid.rho.data(), true);
+  const std::vector<double> f = wall_force(s, grad, pr.data(), pr_wall);
+  ASSERT_EQ(f.size(), size_t(D));
+  const double c = gradient_moment<D>(s.kernel, dx);
+  EXPECT_NEAR(c, D == 2 ? 1.0131 : 1.0200, 1e-4);
+  const double weight = double(s.mass) * double(s.fluid.size()) * g;
+  EXPECT_NEAR(-f[1], c * weight, tolerance * weight) << "D=" << D << " dx=" << dx;
+  for (int d = 0; d < D; ++d)
+    if (d != 1) EXPECT_NEAR(f[size_t(d)], 0.0, 1e-4 * weight) << "D=" << D << " axis " << d;
+  // The mirror's wall force is short of the weight: its walls carry p_i, not p_i + rho g dy.
+  const std::vector<double> mirror = wall_force(s, grad, pr.data(), nullptr);
+  EXPECT_LT(-mirror[1], -f[1]) << "D=" << D;
+}
+
+TEST(WallForce, TankAtRestCarriesItsWeight) {
+  check_wall_force<2>(0.02, 0.005);
+  check_wall_force<2>(0.01, 0.005);
+  check_wall_force<3>(0.02, 0.005);
+  check_wall_force<3>(0.01, 0.005);
+}
+
+// The probe reads the field where it is: on the floor (the wall surface y = 0), inside the
+// fluid, and nothing above the surface; its completeness is about 1 at the wetted wall and
+// inside, 0 where dry.
+template <int D>
+void check_probe() {
+  const double H = 0.3, dx = 0.02;
+  StepGradients<D> grad;
+  State<D> s = hydrostatic_state<D>(tank(D, H, dx, "extrapolate"), H, grad);
+  Vec<D> x = s.container.min + Real(0.5) * (s.container.max - s.container.min);
+  for (double y : {0.0, 0.1, 0.2}) {
+    x[1] = Real(y);
+    EXPECT_NEAR(probe_pressure(s, x), rho0 * g * (H - y), 2e-3 * rho0 * g * H) << "D=" << D << " y=" << y;
+    EXPECT_NEAR(probe_completeness(s, x), 1.0, 0.05) << "D=" << D << " y=" << y;
+  }
+  x[1] = Real(H + 2.5 * dx);
+  EXPECT_EQ(probe_pressure(s, x), 0.0) << "D=" << D;
+  EXPECT_LT(probe_completeness(s, x), probe_completeness_min);
+  // A corner of the floor and a side wall is wetted too.
+  x = s.container.min;
+  x[1] = Real(0.1);
+  EXPECT_NEAR(probe_pressure(s, x), rho0 * g * (H - 0.1), 5e-3 * rho0 * g * H) << "D=" << D << " side wall";
+}
+
+TEST(Probe, ReadsTheHydrostaticFieldOnAWallAndInside) {
+  check_probe<2>();
+  check_probe<3>();
+}
+
+// Each obstacle is a body of its own: a box standing on the floor of a tank at rest takes the
+// weight of the water above it, and the container the rest.
+TEST(WallForce, ObstaclesAreBodiesOfTheirOwn) {
+  Json j = tank(2, 0.3, 0.01, "extrapolate");
+  j["obstacles"] = Json::array({{{"min", {0.15, 0.0}}, {"max", {0.25, 0.1}}}});
+  StepGradients<2> grad;
+  State<2> s = hydrostatic_state<2>(j, 0.3, grad);
+  ASSERT_EQ(s.boundary.bodies, 2);
+  WallPressureField<2> walls;
+  walls.prepare(s);
+  const std::vector<Real> pr = pr_of(s);
+  const std::vector<double> f = wall_force(s, grad, pr.data(), walls.update(s, pr.data(), s.fluid.rho.data(), true));
+  ASSERT_EQ(f.size(), 4u);
+  const double weight = double(s.mass) * double(s.fluid.size()) * g;
+  // The box's top carries the column above it: rho0 g (H - 0.1) over its 0.1 m width.
+  EXPECT_NEAR(-f[3], rho0 * g * 0.2 * 0.1, 0.05 * rho0 * g * 0.2 * 0.1);
+  EXPECT_NEAR(f[2], 0.0, 1e-3 * weight);  // pushed equally from both sides
+  EXPECT_NEAR(-(f[1] + f[3]), gradient_moment<2>(s.kernel, 0.01) * weight, 0.005 * weight);
+}
+
+}  // namespace
