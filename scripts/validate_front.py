@@ -27,6 +27,18 @@ Two kinds of result are recognised from their `run` block:
   lowest probe is at the first particle row, dx/2 above it; and the floor error, the probes'
   least-squares line extrapolated to the floor against rho0 |g| H (when they are at two heights
   or more).
+  Beside these, the walls issue's targets (TARGETS below; a value is None, and its verdict None,
+  where a result lacks the field it needs, as results written before the field existed do):
+  `line_rms`, the RMS over the probes of (p_sim - rho0 |g| (H - y)) / (rho0 |g| H) (the error
+  normalised by the floor's pressure, not the probe's own); `wall_force`, the container's force
+  from the fluid (`series.wall_force[k][0]`, the first body) projected on gravity's
+  direction and divided by `summary.fluid_weight`, its mean, min and max over the last fifth
+  (1 for a tank that carries its weight); `v_end`, the last point's `series.v_max` over
+  sqrt(|g| H); `ke_ratio`, the mean `series.kinetic_energy` over the last fifth over its mean
+  over the fifth before it (below 1: decaying); `amplitude`, (max - min) / 2 of the lowest
+  probe (the mean of a line of them) over t >= 1 s, over rho0 |g| H. `walls` is the run's
+  `boundary.pressure` (mirror | extrapolate). `targets` holds a verdict (true | false | None)
+  per target.
 
 Prints a table per kind, or with --json one JSON document {"schema": "sphbench.validation/1",
 "front": [...], "hydrostatic": [...], "skipped": [...]} for a report to include. Exits 0 when
@@ -48,6 +60,12 @@ DEFAULT_DATA = os.path.join(ROOT, "data", "martin_moyce_1952_front.csv")
 SHIFT = 0.175          # T shift of the gate-release lag
 LAST_FRACTION = 0.2    # hydrostatic: average over the last fifth of the run
 RESULT_SCHEMA = "sphbench.result/1"
+# The hydrostatic tank's targets (the walls issue): each at most this much, except v_end and
+# amplitude (below it) and ke_ratio (below 1). The speed is judged at the run's end, in 3D only
+# once the run has reached v_end_after_3d seconds; the amplitude from amplitude_from seconds on,
+# and for the solvers amplitude_solvers only (WCSPH with its density diffusion).
+TARGETS = {"floor": 0.01, "line_rms": 0.01, "wall_force": 0.01, "v_end": 0.02, "v_end_after_3d": 3.0,
+           "ke_ratio": 1.0, "amplitude": 0.05, "amplitude_from": 1.0, "amplitude_solvers": ("wcsph",)}
 
 
 class Skip(Exception):
@@ -106,7 +124,26 @@ def _identity(path, result):
     run = result["run"]
     return {"file": path, "scenario": run["scenario"]["name"], "solver": run["solver"],
             "dimension": run["dimension"], "spacing": run["spacing"], "fluid_particles": run["fluid_particles"],
-            "status": result["status"]}
+            "status": result["status"], "walls": walls_of(run)}
+
+
+def walls_of(run):
+    """The run's wall pressure option (run.boundary.pressure), None in results without it."""
+    b = run.get("boundary")
+    w = b.get("pressure") if isinstance(b, dict) else None
+    return w if isinstance(w, str) else None
+
+
+def _num(v):
+    """v as a float when it is a finite number, else None."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        return None
+    return float(v)
+
+
+def _mean(values):
+    values = [v for v in values if v is not None]
+    return sum(values) / len(values) if values else None
 
 
 def front_curve(result):
@@ -170,14 +207,44 @@ def is_hydrostatic_tank(run):
     return True
 
 
-def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
-    run, series = result["run"], result["series"]
+def tank_geometry(run):
+    """(g, |g|, the axis of gravity, sign, floor, H): heights above the floor are sign * x[down] - floor."""
     g, gn = _gravity(run)
     down = max(range(len(g)), key=lambda d: abs(g[d]))
     sign = 1.0 if g[down] < 0 else -1.0  # height above the floor = sign * coordinate + const
     cont = run["container"]
     floor = min(sign * cont["min"][down], sign * cont["max"][down])
     H = max(max(sign * b["min"][down], sign * b["max"][down]) for b in run["fluid"]) - floor
+    return g, gn, down, sign, floor, H
+
+
+def wall_force_ratio(result):
+    """(t, ratio) of a tank's result: the container's force from the fluid (series.wall_force,
+    body 0) along gravity's direction over summary.fluid_weight, at each series point where it
+    is a number; None when the result has no wall force or no fluid weight (older results)."""
+    series, summary = result.get("series") or {}, result.get("summary") or {}
+    forces, weight = series.get("wall_force"), _num(summary.get("fluid_weight"))
+    if not isinstance(forces, list) or len(forces) != len(series.get("t") or []) or not weight or weight <= 0:
+        return None
+    g, gn = _gravity(result["run"])
+    t_out, ratio = [], []
+    for tk, fk in zip(series["t"], forces):
+        f = fk[0] if isinstance(fk, list) and fk and isinstance(fk[0], list) else None
+        comps = [_num(c) for c in f] if f is not None and len(f) == len(g) else None
+        if comps is None or None in comps:
+            continue
+        t_out.append(tk)
+        ratio.append(sum(c * gd for c, gd in zip(comps, g)) / gn / weight)
+    return (t_out, ratio) if ratio else None
+
+
+def _verdict(value, ok):
+    return None if value is None else bool(ok(value))
+
+
+def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
+    run, series = result["run"], result["series"]
+    g, gn, down, sign, floor, H = tank_geometry(run)
     rho0 = run["physics"]["rest_density"]
     probes = run["measure"]["probes"]
     if not probes:
@@ -185,7 +252,8 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
     t, pp = series["t"], series["probe_pressure"]
     if not t:
         raise Skip("the series are empty")
-    t_from = (1 - last_fraction) * result["summary"]["sim_time"]
+    sim_time = result["summary"]["sim_time"]
+    t_from = (1 - last_fraction) * sim_time
     rows = [k for k, tk in enumerate(t) if tk >= t_from]
     if not rows:
         raise Skip("no series point in the last fifth of the run")
@@ -204,7 +272,7 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
     y_low = min(q["y"] for q in wet)
     low = [q for q in wet if abs(q["y"] - y_low) <= 1e-9]  # a line of probes on the floor: their mean
     bottom = {"y": y_low, "probes": len(low), "p_sim": sum(q["p_sim"] for q in low) / len(low),
-              "p_analytic": low[0]["p_analytic"]}
+              "p_analytic": low[0]["p_analytic"], "on_floor": abs(y_low) <= 1e-9}
     bottom["rel_error"] = (bottom["p_sim"] - bottom["p_analytic"]) / bottom["p_analytic"]
     p_floor = None
     if len({q["y"] for q in wet}) >= 2:
@@ -214,11 +282,52 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
         slope = sum((q["y"] - my) * (q["p_sim"] - mp) for q in wet) / sum((q["y"] - my) ** 2 for q in wet)
         p_floor = mp - slope * my
     p_H = rho0 * gn * H
+    line_rms = math.sqrt(sum((q["p_sim"] - q["p_analytic"]) ** 2 for q in wet) / len(wet)) / p_H
+
+    # The wall force over the fluid's weight, over the last fifth.
+    wf = wall_force_ratio(result)
+    wall_force = None
+    if wf is not None:
+        last = [r for tk, r in zip(*wf) if tk >= t_from]
+        if last:
+            wall_force = {"mean": sum(last) / len(last), "min": min(last), "max": max(last), "points": len(last)}
+    # The largest speed at the end, over sqrt(|g| H).
+    vmax = series.get("v_max")
+    v_end = _num(vmax[-1]) if isinstance(vmax, list) and len(vmax) == len(t) else None
+    v_end_ratio = None if v_end is None else v_end / math.sqrt(gn * H)
+    # Kinetic energy: the last fifth's mean against the fifth before it.
+    ke = series.get("kinetic_energy")
+    ke_last = ke_prev = ke_ratio = None
+    if isinstance(ke, list) and len(ke) == len(t):
+        t_prev = (1 - 2 * last_fraction) * sim_time
+        ke_last = _mean([_num(ke[k]) for k in rows])
+        ke_prev = _mean([_num(ke[k]) for k, tk in enumerate(t) if t_prev <= tk < t_from])
+        if ke_last is not None and ke_prev:
+            ke_ratio = ke_last / ke_prev
+    # The floor probe's oscillation from amplitude_from on: (max - min) / 2 over rho0 |g| H.
+    low_j = [j for j, q in enumerate(out_probes) if q["rel_error"] is not None and abs(q["y"] - y_low) <= 1e-9]
+    late = [sum(pp[k][j] for j in low_j) / len(low_j) for k, tk in enumerate(t) if tk >= TARGETS["amplitude_from"]]
+    amplitude = (max(late) - min(late)) / 2 / p_H if late else None
+
+    dim = run["dimension"]
+    speed_judged = dim != 3 or t[-1] >= TARGETS["v_end_after_3d"] - 1e-9
+    targets = {
+        "floor": _verdict(bottom["rel_error"], lambda v: abs(v) <= TARGETS["floor"]),
+        "line_rms": _verdict(line_rms, lambda v: v <= TARGETS["line_rms"]),
+        "wall_force": _verdict(wall_force and wall_force["mean"], lambda v: abs(v - 1) <= TARGETS["wall_force"]),
+        "v_end": _verdict(v_end_ratio if speed_judged else None, lambda v: v < TARGETS["v_end"]),
+        "ke_decaying": _verdict(ke_ratio, lambda v: v < TARGETS["ke_ratio"]),
+        "amplitude": _verdict(amplitude if run["solver"] in TARGETS["amplitude_solvers"] else None,
+                              lambda v: v < TARGETS["amplitude"]),
+    }
     out = _identity(path, result)
-    out.update({"H": H, "rho0_g_H": p_H, "t_from": t_from, "points_averaged": len(rows), "probes": out_probes,
-                "rms": rms, "max_abs": abs(wet[k]["rel_error"]), "max_at_y": wet[k]["y"],
+    out.update({"H": H, "rho0_g_H": p_H, "t_from": t_from, "t_end": t[-1], "points_averaged": len(rows),
+                "probes": out_probes, "rms": rms, "max_abs": abs(wet[k]["rel_error"]), "max_at_y": wet[k]["y"],
                 "bottom": bottom,
-                "floor": None if p_floor is None else {"p_sim": p_floor, "rel_error": (p_floor - p_H) / p_H}})
+                "floor": None if p_floor is None else {"p_sim": p_floor, "rel_error": (p_floor - p_H) / p_H},
+                "line_rms": line_rms, "wall_force": wall_force, "v_end": v_end, "v_end_ratio": v_end_ratio,
+                "ke_last": ke_last, "ke_previous": ke_prev, "ke_ratio": ke_ratio, "amplitude": amplitude,
+                "targets": targets})
     return out
 
 
@@ -239,6 +348,49 @@ def pct(v):
     return "      -" if v is None else f"{100 * v:+6.2f}%"
 
 
+# The targets' columns: (key of the verdict, how the value is read from a comparison, percent?).
+TARGET_COLUMNS = ("floor", "line_rms", "wall_force", "v_end", "ke_decaying", "amplitude")
+
+
+def target_value(r, key):
+    """The value a target judges, from a hydrostatic comparison (None where the result lacks it)."""
+    if key == "floor":
+        return r["bottom"]["rel_error"]
+    if key == "wall_force":
+        return r["wall_force"] and r["wall_force"]["mean"]
+    if key == "v_end":
+        return r["v_end_ratio"]
+    if key == "ke_decaying":
+        return r["ke_ratio"]
+    return r[key]
+
+
+def target_cell(r, key, text=False):
+    """A value and its verdict: '+0.42% ✓' ('yes'/'no' with text=True), '–' ('-') without a value."""
+    v = target_value(r, key)
+    if v is None:
+        return "-" if text else "–"
+    shown = f"{v:.4f}" if key in ("wall_force", "ke_decaying") else (
+        f"{100 * v:+.2f}%" if key == "floor" else f"{100 * v:.2f}%")
+    ok = r["targets"][key]
+    if ok is None:
+        return shown
+    return shown + " " + (("yes" if ok else "no") if text else ("✓" if ok else "✗"))
+
+
+def target_legend():
+    """The targets' thresholds, once, in words."""
+    T = TARGETS
+    return (f"Targets (mean over the last fifth unless said): bottom, the lowest probe's relative error, within "
+            f"{100 * T['floor']:g}%; line RMS, the probes' RMS error over rho0 g H, at most {100 * T['line_rms']:g}%; "
+            f"force/W, the container's force along g over the fluid's weight, within {100 * T['wall_force']:g}% of 1; "
+            f"v_end/vH, the last point's largest speed over sqrt(g H), below {100 * T['v_end']:g}% (3D judged only "
+            f"from t = {T['v_end_after_3d']:g} s); KE ratio, mean kinetic energy over the last fifth over the fifth "
+            f"before, below {T['ke_ratio']:g} (decaying); amplitude, (max - min)/2 of the lowest probe over "
+            f"t >= {T['amplitude_from']:g} s over rho0 g H, below {100 * T['amplitude']:g}% (judged for "
+            f"{', '.join(T['amplitude_solvers'])} only). A value without a verdict is not judged; - is not in the result.")
+
+
 def print_text(report, out):
     if report["front"]:
         print("Dam-break front against Martin & Moyce (1952), Table 2: relative deviation of Z = x_front / a "
@@ -254,14 +406,23 @@ def print_text(report, out):
     if report["hydrostatic"]:
         if report["front"]:
             print(file=out)
-        print("Hydrostatic tank: probe pressure (mean over the last fifth) against rho0 g (H - y)", file=out)
-        print(f"{'scenario':<18} {'solver':<14} {'status':<8} {'RMS':>8} {'largest':>8} {'bottom':>8} "
+        print("Hydrostatic tank: probe pressure (mean over the last fifth) against rho0 g (H - y); RMS and largest "
+              "relative error per probe; bottom: the lowest probe; floor: the probes' line fit at y = 0", file=out)
+        print(f"{'scenario':<18} {'solver':<14} {'walls':<11} {'status':<8} {'RMS':>8} {'largest':>8} {'bottom':>8} "
               f"{'(y, m)':>8} {'floor':>8}   file", file=out)
         for r in report["hydrostatic"]:
             fl = r["floor"]["rel_error"] if r["floor"] else None
-            print(f"{r['scenario']:<18} {r['solver']:<14} {r['status']:<8} {100 * r['rms']:7.2f}% "
-                  f"{100 * r['max_abs']:7.2f}% {pct(r['bottom']['rel_error'])} {r['bottom']['y']:8.5f} {pct(fl)}   {r['file']}",
-                  file=out)
+            print(f"{r['scenario']:<18} {r['solver']:<14} {r['walls'] or '-':<11} {r['status']:<8} "
+                  f"{100 * r['rms']:7.2f}% {100 * r['max_abs']:7.2f}% {pct(r['bottom']['rel_error'])} "
+                  f"{r['bottom']['y']:8.5f} {pct(fl)}   {r['file']}", file=out)
+        print(file=out)
+        print(target_legend(), file=out)
+        print(f"{'scenario':<18} {'solver':<14} {'walls':<11} {'bottom':>10} {'line RMS':>10} {'force/W':>10} "
+              f"{'v_end/vH':>10} {'KE ratio':>10} {'amplitude':>10}   file", file=out)
+        for r in report["hydrostatic"]:
+            cells = [target_cell(r, key, text=True) for key in TARGET_COLUMNS]
+            print(f"{r['scenario']:<18} {r['solver']:<14} {r['walls'] or '-':<11} "
+                  + " ".join(f"{c:>10}" for c in cells) + f"   {r['file']}", file=out)
     for s in report["skipped"]:
         print(f"{s['file']}: not compared: {s['reason']}", file=out)
 
