@@ -16,6 +16,7 @@ import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import test_cli  # noqa: E402  the program's test helpers (imported as a module: its tests do not run here)
+import hydrostatic_fixture as hf  # noqa: E402  synthetic tank results with the walls issue's fields
 
 SOURCE_DIR = test_cli.SOURCE_DIR
 sys.path.insert(0, os.path.join(SOURCE_DIR, "scripts"))
@@ -162,6 +163,94 @@ class TestHydrostaticComparison(unittest.TestCase):
                 validate_front.analyse("x.json", r, TABLE)
 
 
+class TestHydrostaticTargets(unittest.TestCase):
+    """The walls issue's targets on synthetic results (tests/hydrostatic_fixture.py) with known answers."""
+
+    def compare(self, result):
+        kind, c = validate_front.analyse("x.json", result, TABLE)
+        self.assertEqual(kind, "hydrostatic")
+        return c
+
+    def test_a_tank_that_meets_every_target(self):
+        errors = [0.004, -0.002, 0.003, 0.0, -0.005]
+        c = self.compare(hf.tank_result(errors, ratio=0.996, spread=0.003, v_end=0.012, ke_ratio=0.5,
+                                        amplitude=0.02, walls="extrapolate"))
+        self.assertEqual(c["walls"], "extrapolate")
+        self.assertEqual(c["points_averaged"], 41)
+        self.assertTrue(c["bottom"]["on_floor"])
+        self.assertAlmostEqual(c["bottom"]["rel_error"], 0.004, places=12)
+        self.assertAlmostEqual(c["line_rms"], hf.line_rms(errors), places=12)
+        # The per-probe relative RMS is still there, and differs (each probe against its own pressure).
+        self.assertAlmostEqual(c["rms"], math.sqrt(sum(e * e for e in errors) / 5), places=12)
+        self.assertNotAlmostEqual(c["rms"], c["line_rms"], places=4)
+        self.assertAlmostEqual(c["wall_force"]["mean"], 0.996, places=12)
+        self.assertAlmostEqual(c["wall_force"]["min"], 0.993, places=12)
+        self.assertAlmostEqual(c["wall_force"]["max"], 0.999, places=12)
+        self.assertEqual(c["wall_force"]["points"], 41)
+        self.assertAlmostEqual(c["v_end_ratio"], 0.012, places=12)
+        self.assertAlmostEqual(c["ke_ratio"], 0.5, places=12)
+        self.assertAlmostEqual(c["amplitude"], 0.02, places=12)
+        self.assertEqual(c["targets"], {"floor": True, "line_rms": True, "wall_force": True, "v_end": True,
+                                        "ke_decaying": True, "amplitude": True})
+
+    def test_each_target_missed_flips_its_verdict(self):
+        base = dict(errors=[0.0] * 5, ratio=1.0, v_end=0.01, ke_ratio=0.5, amplitude=0.01)
+        misses = {"floor": dict(errors=[0.03, 0, 0, 0, 0]),  # 3% at the floor, line RMS 1.34%
+                  "line_rms": dict(errors=[0.0, 0.03, -0.03, 0.03, 0.0]),  # floor exact, line RMS 1.1%
+                  "wall_force": dict(ratio=0.985),
+                  "v_end": dict(v_end=0.025),
+                  "ke_decaying": dict(ke_ratio=1.5),
+                  "amplitude": dict(amplitude=0.08)}
+        self.assertTrue(all(self.compare(hf.tank_result(**base))["targets"].values()))
+        for key, change in misses.items():
+            with self.subTest(target=key):
+                c = self.compare(hf.tank_result(**dict(base, **change)))
+                self.assertIs(c["targets"][key], False)
+                want_false = {key} | ({"line_rms"} if key == "floor" else set())
+                self.assertEqual({k for k, ok in c["targets"].items() if ok is False}, want_false, c["targets"])
+        self.assertAlmostEqual(self.compare(hf.tank_result(**dict(base, **misses["line_rms"])))["line_rms"],
+                               hf.line_rms([0.0, 0.03, -0.03, 0.03, 0.0]), places=12)
+
+    def test_the_amplitude_target_is_wcsph_s_but_shown_for_all(self):
+        c = self.compare(hf.tank_result(solver="pcisph", amplitude=0.08))
+        self.assertAlmostEqual(c["amplitude"], 0.08, places=12)
+        self.assertIsNone(c["targets"]["amplitude"])
+        self.assertIs(self.compare(hf.tank_result(solver="wcsph", amplitude=0.08))["targets"]["amplitude"], False)
+
+    def test_3d_speed_is_judged_from_3_s(self):
+        short = self.compare(hf.tank_result(dimension=3, t_end=2.0, v_end=0.01))
+        self.assertAlmostEqual(short["v_end_ratio"], 0.01, places=12)
+        self.assertIsNone(short["targets"]["v_end"])
+        self.assertAlmostEqual(short["wall_force"]["mean"], 1.0, places=12)  # the 3-vector projected on g
+        full = self.compare(hf.tank_result(dimension=3, t_end=3.0, steps=300, v_end=0.03))
+        self.assertIs(full["targets"]["v_end"], False)
+        self.assertAlmostEqual(full["t_end"], 3.0)
+
+    def test_an_older_result_without_the_new_fields(self):
+        errors = [0.004, -0.002, 0.003, 0.0, -0.005]
+        c = self.compare(hf.tank_result(errors, older=True))
+        self.assertIsNone(c["walls"])
+        for key in ("wall_force", "v_end", "v_end_ratio", "ke_ratio"):
+            self.assertIsNone(c[key], key)
+        self.assertIsNone(validate_front.wall_force_ratio(hf.tank_result(older=True)))
+        self.assertEqual(c["targets"], {"floor": True, "line_rms": True, "wall_force": None, "v_end": None,
+                                        "ke_decaying": None, "amplitude": True})
+        # The amplitude and the line RMS need only the probes: there in older results too.
+        self.assertAlmostEqual(c["amplitude"], 0.01, places=12)
+        self.assertAlmostEqual(c["line_rms"], hf.line_rms(errors), places=12)
+
+    def test_wall_force_series_and_a_bad_point(self):
+        r = hf.tank_result(ratio=1.0, spread=0.0)
+        r["series"]["wall_force"][-1] = [[None, None]]  # a non-finite force, written as null
+        t, ratio = validate_front.wall_force_ratio(r)
+        self.assertEqual(len(t), len(r["series"]["t"]) - 1)
+        self.assertAlmostEqual(ratio[0], 3.0, places=12)
+        self.assertAlmostEqual(ratio[-1], 1.0, places=12)
+        # A force against gravity (the fluid pulling the container up) reads negative.
+        r["series"]["wall_force"] = [[[-f for f in w[0]]] for w in r["series"]["wall_force"][:-1]] + [[[0.0, 1.0]]]
+        self.assertLess(validate_front.wall_force_ratio(r)[1][0], 0)
+
+
 class TestScript(test_cli.SphbenchTestCase):
     def write(self, name, doc):
         path = os.path.join(self.tmp, name)
@@ -189,6 +278,20 @@ class TestScript(test_cli.SphbenchTestCase):
         self.assertEqual(len(doc["hydrostatic"]), 1)
         self.assertAlmostEqual(doc["front"][0]["unshifted"]["rms"], 0.05, places=9)
         self.assertEqual(doc["skipped"], [])
+        # The targets' table: the walls, each value and its verdict; '-' for what an older result lacks.
+        new = self.write("new.json", hf.tank_result([0.03, 0, 0, 0, 0], walls="extrapolate", ratio=1.004))
+        old = self.write("old.json", hf.tank_result([0.0] * 5, older=True))
+        proc = self.script(new, old)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        targets = proc.stdout[proc.stdout.index("Targets"):].splitlines()
+        line = [l for l in targets if l.endswith("new.json")][0]
+        self.assertEqual(line.split()[:4], ["hydrostatic_2d", "wcsph", "extrapolate", "+3.00%"])
+        self.assertIn("+3.00% no", line)
+        self.assertIn("1.0040 yes", line)
+        self.assertIn("1.00% yes", line)  # amplitude
+        line = [l for l in targets if l.endswith("old.json")][0]
+        self.assertEqual(line.split()[2:6], ["-", "+0.00%", "yes", "0.00%"])
+        self.assertEqual(line.split()[7:10], ["-", "-", "-"])  # wall force, speed, kinetic energy
         # Something it cannot compare: listed, exit 1.
         other = fake_tank_result([0.0] * 5)
         other["run"]["fluid"][0]["velocity"] = [0, -1]

@@ -5,7 +5,7 @@ import os
 import sys
 
 from .load import variant_label
-from .style import MARKERS, below_legend, pyplot, save, solver_styles
+from .style import LINE_STYLES, MARKERS, below_legend, grid, pyplot, save, solver_styles
 from .text import csv_number, md_escape
 
 VALIDATION_PREFIXES = ("dam_break_mm", "hydrostatic")
@@ -36,18 +36,24 @@ def build_validation(cells):
     vf = validate_front_module()
     table = vf.load_table(vf.DEFAULT_DATA)
     out = {"front": [], "hydrostatic": [], "skipped": [], "shift": vf.SHIFT, "table": table,
-           "last_fraction": vf.LAST_FRACTION}
+           "last_fraction": vf.LAST_FRACTION, "targets": vf.TARGETS}
     for c in sorted(cells, key=lambda c: c.order):
         if not c.ok:
             continue  # listed under "Cells that did not finish"
         try:
             kind, comp = vf.analyse(c.path, c.result, table)
             row = {"cell": c, "comparison": comp, "label": variant_label(c)}
+            # The wall option: the result's run.boundary.pressure, else the matrix axis (variant_label
+            # does not show it); None for results from before the option existed.
+            walls = comp.get("walls") or c.parameters.get("boundary.pressure")
+            row["walls"] = walls if isinstance(walls, str) else None
+            row["curve"] = row["label"] + (f", {row['walls']}" if row["walls"] else "")
             if kind == "front":
                 row["resolution"] = comp["particles_across"]
                 _, row["T"], row["Z"] = vf.front_curve(c.result)
             else:
                 row["resolution"] = comp["H"] / comp["spacing"]
+                row["wall_force_series"] = vf.wall_force_ratio(c.result)
             out[kind].append(row)
         except vf.Skip as e:
             out["skipped"].append((c, str(e)))
@@ -58,7 +64,7 @@ def build_validation(cells):
     for c in sorted(cells, key=lambda c: c.order):
         rank.setdefault(c.solver, len(rank))
     for kind in ("front", "hydrostatic"):
-        out[kind].sort(key=lambda r: (r["cell"].scenario, rank[r["cell"].solver], r["label"],
+        out[kind].sort(key=lambda r: (r["cell"].scenario, rank[r["cell"].solver], r["label"], r["walls"] or "",
                                       r["resolution"], r["cell"].order))
     return out
 
@@ -92,51 +98,128 @@ def validation_markdown(v):
                          f"`{md_escape(r['cell'].id)}` |")
         lines.append("")
     if v["hydrostatic"]:
-        frac = "fifth" if v["last_fraction"] == 0.2 else f"{v['last_fraction']:g}"
-        lines += [f"Hydrostatic tank: each probe's pressure averaged over the last {frac} of the run "
-                  "against ρ0 g (H − y); RMS and largest relative error over the probes; bottom: the lowest probe "
-                  "(the mean of a line of probes at the lowest height) against ρ0 g (H − y) there; floor: the "
-                  "probes' least-squares line extrapolated to y = 0 against ρ0 g H.", "",
-                  "| scenario | solver | rows (H/dx) | probes | RMS | largest (at y, m) | bottom (y, m) | floor | cell |",
-                  "|---|---|---:|---:|---:|---:|---:|---:|---|"]
-        for r in v["hydrostatic"]:
-            c = r["comparison"]
-            fl = c["floor"]["rel_error"] if c["floor"] else None
-            big = max((q for q in c["probes"] if q["rel_error"] is not None), key=lambda q: abs(q["rel_error"]))
-            lines.append(f"| {md_escape(c['scenario'])} | {md_escape(r['label'])} | {r['resolution']:.0f} | "
-                         f"{len(c['probes'])} | {_rms_pct(c['rms'])} | {_pct(big['rel_error'])} ({c['max_at_y']:.4g}) | "
-                         f"{_pct(c['bottom']['rel_error'])} ({c['bottom']['y']:.4g}) | {_pct(fl)} | "
-                         f"`{md_escape(r['cell'].id)}` |")
-        lines.append("")
+        lines += hydrostatic_markdown(v)
     if v["skipped"]:
         lines += ["Not compared: " + "; ".join(f"`{md_escape(c.id)}` ({md_escape(why)})" for c, why in v["skipped"]), ""]
     return "\n".join(lines)
 
 
-VALIDATION_CSV_HEAD = ["kind", "scenario", "solver", "label", "dimension", "resolution", "spacing", "fluid_particles",
-                       "rms", "max_signed", "max_at", "rms_shifted", "max_signed_shifted", "max_at_shifted",
-                       "bottom_rel_error", "bottom_y", "floor_rel_error", "cell"]
+def _walls(r):
+    return md_escape(r["walls"]) if r["walls"] else "–"
+
+
+def _ratio(v):
+    return "–" if v is None else f"{v:.4f}"
+
+
+def _mark(ok):
+    return "" if ok is None else (" ✓" if ok else " ✗")
+
+
+def target_text(t):
+    """The targets' thresholds, once, for the section's text."""
+    solvers = ", ".join(t["amplitude_solvers"])
+    return (f"Targets (✓ met, ✗ missed; no mark: not judged; –: not in the result, as in results written before "
+            f"the field existed): floor, the lowest probe's relative error, within {100 * t['floor']:g}%; line RMS, "
+            f"the RMS over the probes of (p − ρ0 g (H − y)) / (ρ0 g H), at most {100 * t['line_rms']:g}%; wall force, "
+            f"the container's force from the fluid along g (`series.wall_force`, the first body) over the fluid's "
+            f"weight M g (`summary.fluid_weight`), mean over the last fifth, within {100 * t['wall_force']:g}% of 1; "
+            f"end speed, the last point's largest speed over √(g H), below {100 * t['v_end']:g}% (in 3D judged only "
+            f"when the run reached {t['v_end_after_3d']:g} s); kinetic energy decaying, the mean kinetic energy over "
+            f"the last fifth over its mean over the fifth before it, below {t['ke_ratio']:g}; amplitude, (max − min) / 2 "
+            f"of the lowest probe over t ≥ {t['amplitude_from']:g} s over ρ0 g H, below {100 * t['amplitude']:g}%, "
+            f"judged for {solvers} only (with its density diffusion), shown for every solver.")
+
+
+def hydrostatic_markdown(v):
+    """The hydrostatic tank's three tables: the pressure profile, the targets, the wall force."""
+    rows = v["hydrostatic"]
+    frac = "fifth" if v["last_fraction"] == 0.2 else f"{v['last_fraction']:g}"
+    on_floor = all(r["comparison"]["bottom"]["on_floor"] for r in rows)
+    low = "floor" if on_floor else "lowest probe (y, m)"
+    lines = [f"Hydrostatic tank: each probe's pressure averaged over the last {frac} of the run against "
+             "ρ0 g (H − y); RMS rel. per probe and largest: the relative error (p − ρ0 g (H − y)) / (ρ0 g (H − y)) over "
+             f"the probes; {low}: the lowest probe (the mean of a line of probes at the lowest height) against "
+             "ρ0 g (H − y) there" + (" (ρ0 g H: the probe is on the floor)" if on_floor else "") +
+             "; line fit at y = 0: the probes' least-squares line extrapolated to the floor against ρ0 g H; "
+             "walls: the run's `boundary.pressure`.", "",
+             f"| scenario | solver | walls | rows (H/dx) | probes | RMS rel. per probe | largest (at y, m) | {low} | "
+             "line fit at y = 0 | cell |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        c = r["comparison"]
+        fl = c["floor"]["rel_error"] if c["floor"] else None
+        big = max((q for q in c["probes"] if q["rel_error"] is not None), key=lambda q: abs(q["rel_error"]))
+        b = c["bottom"]
+        bottom = _pct(b["rel_error"]) + ("" if on_floor else f" ({b['y']:.4g})")
+        lines.append(f"| {md_escape(c['scenario'])} | {md_escape(r['label'])} | {_walls(r)} | {r['resolution']:.0f} | "
+                     f"{len(c['probes'])} | {_rms_pct(c['rms'])} | {_pct(big['rel_error'])} ({c['max_at_y']:.4g}) | "
+                     f"{bottom} | {_pct(fl)} | `{md_escape(r['cell'].id)}` |")
+    lines += ["", "Against the walls issue's targets. " + target_text(v["targets"]), "",
+              "| scenario | solver | walls | rows (H/dx) | floor | line RMS / ρ0 g H | wall force / weight | "
+              "end speed / √(g H) (at t, s) | KE last / previous fifth | amplitude / ρ0 g H, t ≥ "
+              f"{v['targets']['amplitude_from']:g} s | cell |",
+              "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        c, ok = r["comparison"], r["comparison"]["targets"]
+        wf = c["wall_force"]["mean"] if c["wall_force"] else None
+        speed = "–" if c["v_end_ratio"] is None else f"{_rms_pct(c['v_end_ratio'])}{_mark(ok['v_end'])} ({c['t_end']:.3g})"
+        lines.append(f"| {md_escape(c['scenario'])} | {md_escape(r['label'])} | {_walls(r)} | {r['resolution']:.0f} | "
+                     f"{_pct(c['bottom']['rel_error'])}{_mark(ok['floor'])} | "
+                     f"{_rms_pct(c['line_rms'])}{_mark(ok['line_rms'])} | {_ratio(wf)}{_mark(ok['wall_force'])} | "
+                     f"{speed} | {_ratio(c['ke_ratio'])}{_mark(ok['ke_decaying'])} | "
+                     f"{_rms_pct(c['amplitude'])}{_mark(ok['amplitude'])} | `{md_escape(r['cell'].id)}` |")
+    lines += ["", "Wall force against the fluid's weight: the container's force from the fluid along g over M g, "
+              f"its mean, least and largest value over the last {frac} of the run (1: the walls carry the weight).", "",
+              "| scenario | solver | walls | rows (H/dx) | dimension | mean | min | max | cell |",
+              "|---|---|---|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        c, wf = r["comparison"], r["comparison"]["wall_force"] or {}
+        lines.append(f"| {md_escape(c['scenario'])} | {md_escape(r['label'])} | {_walls(r)} | {r['resolution']:.0f} | "
+                     f"{c['dimension']} | {_ratio(wf.get('mean'))}{_mark(c['targets']['wall_force'])} | "
+                     f"{_ratio(wf.get('min'))} | {_ratio(wf.get('max'))} | `{md_escape(r['cell'].id)}` |")
+    lines.append("")
+    return lines
+
+
+VALIDATION_CSV_HEAD = ["kind", "scenario", "solver", "label", "walls", "dimension", "resolution", "spacing",
+                       "fluid_particles", "rms", "max_signed", "max_at", "rms_shifted", "max_signed_shifted",
+                       "max_at_shifted", "bottom_rel_error", "bottom_y", "floor_rel_error", "line_rms",
+                       "wall_force_ratio", "wall_force_ratio_min", "wall_force_ratio_max", "v_end_ratio", "t_end",
+                       "ke_ratio", "amplitude", "floor_ok", "line_rms_ok", "wall_force_ok", "v_end_ok",
+                       "ke_decaying_ok", "amplitude_ok", "cell"]
+TARGET_KEYS = ("floor", "line_rms", "wall_force", "v_end", "ke_decaying", "amplitude")
+
+
+def _yes_no(ok):
+    return "" if ok is None else ("yes" if ok else "no")
 
 
 def validation_csv(v):
+    """validation.csv: one row per compared cell, numbers at full precision; empty where not in the result
+    (floor_rel_error: the line fit at y = 0; bottom_rel_error: the lowest probe; *_ok: a target's verdict)."""
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
     w.writerow(VALIDATION_CSV_HEAD)
     for r in v["front"]:
         c, u, s = r["comparison"], r["comparison"]["unshifted"], r["comparison"]["shifted"]
-        w.writerow(["front", c["scenario"], c["solver"], r["label"], c["dimension"], csv_number(r["resolution"]),
-                    csv_number(c["spacing"]), c["fluid_particles"],
+        w.writerow(["front", c["scenario"], c["solver"], r["label"], r["walls"] or "", c["dimension"],
+                    csv_number(r["resolution"]), csv_number(c["spacing"]), c["fluid_particles"],
                     csv_number(u and u["rms"]), csv_number(u and u["max_signed"]), csv_number(u and u["max_at_T"]),
-                    csv_number(s["rms"]), csv_number(s["max_signed"]), csv_number(s["max_at_T"]), "", "", "",
-                    r["cell"].id])
+                    csv_number(s["rms"]), csv_number(s["max_signed"]), csv_number(s["max_at_T"])]
+                   + [""] * (len(VALIDATION_CSV_HEAD) - 16) + [r["cell"].id])
     for r in v["hydrostatic"]:
         c = r["comparison"]
         big = max((q for q in c["probes"] if q["rel_error"] is not None), key=lambda q: abs(q["rel_error"]))
-        w.writerow(["hydrostatic", c["scenario"], c["solver"], r["label"], c["dimension"], csv_number(r["resolution"]),
-                    csv_number(c["spacing"]), c["fluid_particles"], csv_number(c["rms"]),
+        wf = c["wall_force"] or {}
+        w.writerow(["hydrostatic", c["scenario"], c["solver"], r["label"], r["walls"] or "", c["dimension"],
+                    csv_number(r["resolution"]), csv_number(c["spacing"]), c["fluid_particles"], csv_number(c["rms"]),
                     csv_number(big["rel_error"]), csv_number(c["max_at_y"]), "", "", "",
                     csv_number(c["bottom"]["rel_error"]), csv_number(c["bottom"]["y"]),
-                    csv_number(c["floor"]["rel_error"] if c["floor"] else None), r["cell"].id])
+                    csv_number(c["floor"]["rel_error"] if c["floor"] else None), csv_number(c["line_rms"]),
+                    csv_number(wf.get("mean")), csv_number(wf.get("min")), csv_number(wf.get("max")),
+                    csv_number(c["v_end_ratio"]), csv_number(c["t_end"]), csv_number(c["ke_ratio"]),
+                    csv_number(c["amplitude"])] + [_yes_no(c["targets"][k]) for k in TARGET_KEYS] + [r["cell"].id])
     return out.getvalue()
 
 
@@ -176,6 +259,7 @@ def plot_validation_hydrostatic(v, path):
     rows = v["hydrostatic"]
     scenarios = sorted({r["cell"].scenario for r in rows})
     fig, axes = plt.subplots(len(scenarios), 2, figsize=(11, 4.2 * len(scenarios)), squeeze=False)
+    rows = [dict(r, label=r["curve"]) for r in rows]  # one colour per solver and wall option
     colour, style = solver_styles(rows)
     res = sorted({round(r["resolution"], 6) for r in rows}, reverse=True)
     for i, sc in enumerate(scenarios):
@@ -211,6 +295,49 @@ def plot_validation_hydrostatic(v, path):
     save(fig, path)
 
 
+def plot_validation_wall_force(v, path):
+    """The wall force over the fluid's weight against time: a panel per scenario and resolution, a
+    line per solver and wall option; False (and nothing written) when no result has the wall force."""
+    rows = [dict(r, label=r["curve"]) for r in v["hydrostatic"] if r.get("wall_force_series")]
+    if not rows:
+        return False
+    plt = pyplot()
+    panels = sorted({(r["cell"].scenario, round(r["resolution"], 6)) for r in rows})
+    nr, nc = grid(len(panels))
+    fig, axes = plt.subplots(nr, nc, figsize=(5.2 * nc, 3.8 * nr), squeeze=False)
+    colour, _ = solver_styles(rows)
+    tol = v["targets"]["wall_force"]
+    for k, (sc, res) in enumerate(panels):
+        ax = axes[k // nc][k % nc]
+        ax.axhspan(1 - tol, 1 + tol, color="0.85", zorder=0, label=f"1 ± {100 * tol:g}%")
+        ax.axhline(1, color="k", linewidth=0.8)
+        rs = [r for r in rows if (r["cell"].scenario, round(r["resolution"], 6)) == (sc, res)]
+        lo, hi = 1 - 4 * tol, 1 + 4 * tol
+        for r in rs:
+            t, ratio = r["wall_force_series"]
+            ax.plot(t, ratio, color=colour[r["label"]], linewidth=1.1,
+                    linestyle=LINE_STYLES[0 if r["walls"] != "extrapolate" else 1], label=r["label"])
+            wf = r["comparison"]["wall_force"]
+            if wf:  # the settled values stay in view; the start's transient may leave it
+                lo, hi = min(lo, wf["min"]), max(hi, wf["max"])
+        ax.axvline(min(r["comparison"]["t_from"] for r in rs), color="0.5", linewidth=0.8, linestyle=":")
+        ax.set_ylim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("wall force along g / M g")
+        ax.set_title(f"{sc}, {res:.0f} rows", fontsize=9)
+        ax.grid(alpha=0.3)
+    for k in range(len(panels), nr * nc):
+        axes[k // nc][k % nc].set_visible(False)
+    seen = {}
+    for ax in axes.flat:
+        for h, l in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(l, h)
+    below_legend(fig, list(seen.values()), list(seen))
+    fig.suptitle("Hydrostatic tank: the container's force from the fluid against the fluid's weight", fontsize=11)
+    save(fig, path)
+    return True
+
+
 def section(rep):
     """The validation numbers and figures, from the validation cells of the folders that feed it."""
     vcells = [c for f in rep.folders if feeds_validation(f) for c in f.cells if is_validation_cell(c)]
@@ -237,4 +364,14 @@ def section(rep):
                "Hydrostatic tank: each probe's pressure (mean over the last fifth of the run) against its height, "
                "with the analytic line ρ0 g (H − y) (left), and its relative error (right); one marker per solver "
                "(colour) and resolution (shape).", ""]
+        if plot_validation_wall_force(v, rep.path("validation_wall_force.png")):
+            rep.written.append("validation_wall_force.png")
+            md += ["![validation_wall_force](validation_wall_force.png)", "",
+                   "Hydrostatic tank: the container's force from the fluid along g over the fluid's weight M g, "
+                   "against time; a panel per scenario and resolution, a colour per solver and wall option (solid "
+                   "mirror, dashed extrapolate); the grey band is the target 1 ± "
+                   f"{100 * v['targets']['wall_force']:g}%, the dotted line the start of the last fifth.", ""]
+        else:
+            rep.skipped.append("validation_wall_force.png: no hydrostatic result has series.wall_force and "
+                               "summary.fluid_weight (results written before the wall force was measured)")
     md += [validation_markdown(v)]
