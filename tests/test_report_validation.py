@@ -4,10 +4,13 @@ against Martin & Moyce (1952) and the hydrostatic tank, recomputed here from the
 The fixture (tests/report_fixture.py) runs the built program; see there."""
 import math
 import os
+import shutil
 import sys
+import tempfile
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import hydrostatic_fixture as hf  # noqa: E402
 import report_fixture as fx  # noqa: E402
 from report_fixture import VALID_SOLVERS, load, read_csv  # noqa: E402
 
@@ -120,6 +123,155 @@ class ValidationReportTest(unittest.TestCase):
         with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
             self.assertNotIn("## Validation", f.read())
         self.assertFalse(os.path.exists(os.path.join(out, "validation.csv")))
+
+
+
+# Synthetic tanks (tests/hydrostatic_fixture.py): (cell id, solver, matrix parameters, tank_result arguments).
+SYNTHETIC = [
+    ("h2-wcsph-mirror-20", "wcsph", {"spacing": 0.025, "boundary.pressure": "mirror"},
+     dict(walls="mirror", errors=[0.004, 0.0, 0.0, 0.0, 0.0], ratio=1.004, spread=0.001, amplitude=0.02)),
+    ("h2-wcsph-extrapolate-20", "wcsph", {"spacing": 0.025, "boundary.pressure": "extrapolate"},
+     dict(walls="extrapolate", ratio=0.97, spread=0.01, ke_ratio=1.2, amplitude=0.07)),
+    ("h2-pcisph-mirror-40", "pcisph", {"spacing": 0.0125, "boundary.pressure": "mirror"},
+     dict(walls="mirror", spacing=0.0125, amplitude=0.08, v_end=0.03)),
+    ("h3-dfsph-extrapolate-20", "dfsph", {"spacing": 0.025, "boundary.pressure": "extrapolate"},
+     dict(walls="extrapolate", dimension=3, t_end=3.0, steps=300, ratio=0.999)),
+    # Older results: no walls issue fields; the second one's wall option comes from the matrix axis.
+    ("h2-pcisph-old-20", "pcisph", {"spacing": 0.025}, dict(older=True)),
+    ("h2-iisph-old-20", "iisph", {"spacing": 0.025, "boundary.pressure": "extrapolate"}, dict(older=True)),
+]
+
+
+def write_synthetic(folder, cells):
+    os.makedirs(folder)
+    entries = []
+    for k, (cid, solver, params, kw) in enumerate(cells):
+        r = hf.tank_result(solver=solver, **kw)
+        fx.save(os.path.join(folder, cid + ".json"), r)
+        scenario = r["run"]["scenario"]["name"]
+        entries.append(fx.entry(k, cid, scenario, solver, r["run"]["dimension"], 0, 0, params, "ok"))
+    fx.write_index(folder, "synthetic", {"solver": "all", "boundary.pressure": ["mirror", "extrapolate"]},
+                   {"tables": [], "plots": []}, entries, {"git_commit": "0000000"})
+
+
+def md_rows(text, start, end):
+    """{cell id: [cells]} of the Markdown table between the lines that begin with start and end."""
+    lines = text.splitlines()
+    a = next(i for i, l in enumerate(lines) if l.startswith(start))
+    b = next((i for i in range(a + 1, len(lines)) if lines[i].startswith(end)), len(lines)) if end else len(lines)
+    rows = {}
+    for l in lines[a:b]:
+        if l.startswith("| ") and "`" in l:
+            cells = [c.strip() for c in l.strip().strip("|").split("|")]
+            rows[cells[-1].strip("`")] = cells
+    return rows
+
+
+class SyntheticTankReportTest(unittest.TestCase):
+    """The hydrostatic section's targets, walls and wall force from synthetic results (no program run)."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="sphbench_test_report_tank_")
+        cls.folder = os.path.join(cls.tmp, "tanks")
+        write_synthetic(cls.folder, SYNTHETIC)
+        cls.out = os.path.join(cls.tmp, "report")
+        cls.proc = fx.report(cls.folder, "--out", cls.out)
+        with open(os.path.join(cls.out, "validation.md"), encoding="utf-8") as f:
+            cls.md = f.read()
+        cls.csv = {r["cell"]: r for r in read_csv(os.path.join(cls.out, "validation.csv"))}
+
+    @classmethod
+    def tearDownClass(cls):
+        if not os.environ.get("KEEP_TMP"):
+            shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def test_csv_values(self):
+        self.assertEqual(self.proc.returncode, 0, self.proc.stderr)
+        self.assertEqual(set(self.csv), {c[0] for c in SYNTHETIC})
+        walls = {cid: r["walls"] for cid, r in self.csv.items()}
+        self.assertEqual(walls, {"h2-wcsph-mirror-20": "mirror", "h2-wcsph-extrapolate-20": "extrapolate",
+                                 "h2-pcisph-mirror-40": "mirror", "h3-dfsph-extrapolate-20": "extrapolate",
+                                 "h2-pcisph-old-20": "", "h2-iisph-old-20": "extrapolate"})
+        close = lambda got, want: math.isclose(float(got), want, rel_tol=1e-9, abs_tol=1e-12)  # noqa: E731
+        r = self.csv["h2-wcsph-mirror-20"]
+        self.assertTrue(close(r["resolution"], 20.0))
+        self.assertTrue(close(r["bottom_rel_error"], 0.004))
+        self.assertTrue(close(r["bottom_y"], 0.0))
+        self.assertTrue(close(r["line_rms"], hf.line_rms([0.004, 0, 0, 0, 0])))
+        self.assertTrue(close(r["wall_force_ratio"], 1.004))
+        self.assertTrue(close(r["wall_force_ratio_min"], 1.003))
+        self.assertTrue(close(r["wall_force_ratio_max"], 1.005))
+        self.assertTrue(close(r["v_end_ratio"], 0.01))
+        self.assertTrue(close(r["ke_ratio"], 0.5))
+        self.assertTrue(close(r["amplitude"], 0.02))
+        self.assertEqual([r[k + "_ok"] for k in ("floor", "line_rms", "wall_force", "v_end", "ke_decaying", "amplitude")],
+                         ["yes"] * 6)
+        r = self.csv["h2-wcsph-extrapolate-20"]  # misses the wall force, the decay and the amplitude
+        self.assertTrue(close(r["wall_force_ratio"], 0.97))
+        self.assertEqual([r[k + "_ok"] for k in ("floor", "wall_force", "ke_decaying", "amplitude")],
+                         ["yes", "no", "no", "no"])
+        r = self.csv["h2-pcisph-mirror-40"]  # the amplitude is shown, not judged: the target is WCSPH's
+        self.assertTrue(close(r["resolution"], 40.0))
+        self.assertTrue(close(r["amplitude"], 0.08))
+        self.assertEqual((r["amplitude_ok"], r["v_end_ok"]), ("", "no"))
+        r = self.csv["h3-dfsph-extrapolate-20"]
+        self.assertEqual((r["dimension"], r["v_end_ok"], r["wall_force_ok"]), ("3", "yes", "yes"))
+        self.assertTrue(close(r["t_end"], 3.0))
+        for cid in ("h2-pcisph-old-20", "h2-iisph-old-20"):
+            r = self.csv[cid]
+            for k in ("wall_force_ratio", "wall_force_ratio_min", "v_end_ratio", "ke_ratio", "wall_force_ok",
+                      "v_end_ok", "ke_decaying_ok"):
+                self.assertEqual(r[k], "", (cid, k))
+            self.assertEqual(r["floor_ok"], "yes")
+
+    def test_markdown_tables(self):
+        self.assertEqual(self.proc.returncode, 0, self.proc.stderr)
+        # The thresholds are stated once, in the section's text.
+        self.assertEqual(self.md.count("within 1% of 1"), 1)
+        self.assertIn("below 5%, judged for wcsph only", self.md)
+        profile = md_rows(self.md, "| scenario | solver | walls | rows (H/dx) | probes |", "The walls issue")
+        self.assertIn("| floor | line fit at y = 0 |", self.md)  # every lowest probe is on the floor
+        self.assertEqual(profile["h2-wcsph-mirror-20"][2:4], ["mirror", "20"])
+        self.assertEqual(profile["h2-wcsph-mirror-20"][7], "+0.40%")
+        self.assertEqual(profile["h2-pcisph-old-20"][2], "–")
+        targets = md_rows(self.md, "| scenario | solver | walls | rows (H/dx) | floor |", "Wall force against")
+        self.assertEqual(targets["h2-wcsph-mirror-20"][4:10],
+                         ["+0.40% ✓", f"{100 * hf.line_rms([0.004, 0, 0, 0, 0]):.2f}% ✓", "1.0040 ✓",
+                          "1.00% ✓ (2)", "0.5000 ✓", "2.00% ✓"])
+        self.assertEqual(targets["h2-wcsph-extrapolate-20"][6], "0.9700 ✗")
+        self.assertEqual(targets["h2-wcsph-extrapolate-20"][8:10], ["1.2000 ✗", "7.00% ✗"])
+        self.assertEqual(targets["h2-pcisph-mirror-40"][7:10], ["3.00% ✗ (2)", "0.5000 ✓", "8.00%"])
+        self.assertEqual(targets["h2-pcisph-old-20"][6:9], ["–", "–", "–"])
+        self.assertEqual(targets["h2-iisph-old-20"][2], "extrapolate")
+        force = md_rows(self.md, "| scenario | solver | walls | rows (H/dx) | dimension |", None)
+        self.assertEqual(force["h2-wcsph-extrapolate-20"][2:8], ["extrapolate", "20", "2", "0.9700 ✗", "0.9600", "0.9800"])
+        self.assertEqual(force["h3-dfsph-extrapolate-20"][4:8], ["3", "0.9990 ✓", "0.9970", "1.0010"])
+        self.assertEqual(force["h2-pcisph-old-20"][5:8], ["–", "–", "–"])
+        # Scenario, solver order, then the wall option in the cells' order: mirror, then extrapolate.
+        self.assertEqual(list(self.csv), ["h2-wcsph-mirror-20", "h2-wcsph-extrapolate-20", "h2-pcisph-mirror-40",
+                                          "h2-pcisph-old-20", "h2-iisph-old-20", "h3-dfsph-extrapolate-20"])
+
+    def test_wall_force_figure(self):
+        self.assertEqual(self.proc.returncode, 0, self.proc.stderr)
+        self.assertTrue(os.path.isfile(os.path.join(self.out, "validation_wall_force.png")))
+        with open(os.path.join(self.out, "report.md"), encoding="utf-8") as f:
+            md = f.read()
+        self.assertIn("(validation_wall_force.png)", md)
+        self.assertNotIn("## Not produced", md)
+        self.assertIn("report.md (", self.proc.stdout)
+
+    def test_older_results_only(self):
+        folder = os.path.join(self.tmp, "old")
+        write_synthetic(folder, [c for c in SYNTHETIC if "old" in c[0]])
+        out = os.path.join(self.tmp, "report_old")
+        proc = fx.report(folder, "--out", out)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        self.assertTrue(os.path.isfile(os.path.join(out, "validation_hydrostatic.png")))
+        self.assertFalse(os.path.exists(os.path.join(out, "validation_wall_force.png")))
+        with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
+            md = f.read()
+        self.assertIn("validation_wall_force.png: no hydrostatic result has series.wall_force", md)
 
 
 

@@ -63,8 +63,13 @@ def build_validation(cells):
     rank = {}
     for c in sorted(cells, key=lambda c: c.order):
         rank.setdefault(c.solver, len(rank))
+    # Wall options in the order the cells first show them (the matrix axis's), unknown last.
+    walls_rank = {}
     for kind in ("front", "hydrostatic"):
-        out[kind].sort(key=lambda r: (r["cell"].scenario, rank[r["cell"].solver], r["label"], r["walls"] or "",
+        for r in sorted(out[kind], key=lambda r: r["cell"].order):
+            walls_rank.setdefault(r["walls"], len(walls_rank) if r["walls"] else 10 ** 6)
+    for kind in ("front", "hydrostatic"):
+        out[kind].sort(key=lambda r: (r["cell"].scenario, rank[r["cell"].solver], r["label"], walls_rank[r["walls"]],
                                       r["resolution"], r["cell"].order))
     return out
 
@@ -119,7 +124,7 @@ def _mark(ok):
 def target_text(t):
     """The targets' thresholds, once, for the section's text."""
     solvers = ", ".join(t["amplitude_solvers"])
-    return (f"Targets (✓ met, ✗ missed; no mark: not judged; –: not in the result, as in results written before "
+    return (f"The walls issue's targets (✓ met, ✗ missed; no mark: not judged; –: not in the result, as in results written before "
             f"the field existed): floor, the lowest probe's relative error, within {100 * t['floor']:g}%; line RMS, "
             f"the RMS over the probes of (p − ρ0 g (H − y)) / (ρ0 g H), at most {100 * t['line_rms']:g}%; wall force, "
             f"the container's force from the fluid along g (`series.wall_force`, the first body) over the fluid's "
@@ -155,7 +160,7 @@ def hydrostatic_markdown(v):
         lines.append(f"| {md_escape(c['scenario'])} | {md_escape(r['label'])} | {_walls(r)} | {r['resolution']:.0f} | "
                      f"{len(c['probes'])} | {_rms_pct(c['rms'])} | {_pct(big['rel_error'])} ({c['max_at_y']:.4g}) | "
                      f"{bottom} | {_pct(fl)} | `{md_escape(r['cell'].id)}` |")
-    lines += ["", "Against the walls issue's targets. " + target_text(v["targets"]), "",
+    lines += ["", target_text(v["targets"]), "",
               "| scenario | solver | walls | rows (H/dx) | floor | line RMS / ρ0 g H | wall force / weight | "
               "end speed / √(g H) (at t, s) | KE last / previous fifth | amplitude / ρ0 g H, t ≥ "
               f"{v['targets']['amplitude_from']:g} s | cell |",
@@ -295,17 +300,35 @@ def plot_validation_hydrostatic(v, path):
     save(fig, path)
 
 
+STYLE_NAMES = ("solid", "dashed", "dotted", "dash-dot")  # LINE_STYLES in words
+
+
+def walls_in(rows):
+    """The wall options of the rows that have a wall-force series, in the rows' order."""
+    walls = []
+    for r in rows:
+        if r.get("wall_force_series") and r["walls"] not in walls:
+            walls.append(r["walls"])
+    return walls
+
+
+def wall_styles_text(v):
+    walls = walls_in(v["hydrostatic"])
+    return ", ".join(f"{STYLE_NAMES[k % len(STYLE_NAMES)]} {w or 'unknown'}" for k, w in enumerate(walls))
+
+
 def plot_validation_wall_force(v, path):
     """The wall force over the fluid's weight against time: a panel per scenario and resolution, a
     line per solver and wall option; False (and nothing written) when no result has the wall force."""
-    rows = [dict(r, label=r["curve"]) for r in v["hydrostatic"] if r.get("wall_force_series")]
+    rows = [r for r in v["hydrostatic"] if r.get("wall_force_series")]
     if not rows:
         return False
     plt = pyplot()
     panels = sorted({(r["cell"].scenario, round(r["resolution"], 6)) for r in rows})
     nr, nc = grid(len(panels))
     fig, axes = plt.subplots(nr, nc, figsize=(5.2 * nc, 3.8 * nr), squeeze=False)
-    colour, _ = solver_styles(rows)
+    colour, _ = solver_styles(rows)  # a colour per solver, a line style per wall option
+    walls = walls_in(rows)
     tol = v["targets"]["wall_force"]
     for k, (sc, res) in enumerate(panels):
         ax = axes[k // nc][k % nc]
@@ -315,8 +338,8 @@ def plot_validation_wall_force(v, path):
         lo, hi = 1 - 4 * tol, 1 + 4 * tol
         for r in rs:
             t, ratio = r["wall_force_series"]
-            ax.plot(t, ratio, color=colour[r["label"]], linewidth=1.1,
-                    linestyle=LINE_STYLES[0 if r["walls"] != "extrapolate" else 1], label=r["label"])
+            ax.plot(t, ratio, color=colour[r["label"]], linewidth=1.1, label=r["curve"],
+                    linestyle=LINE_STYLES[walls.index(r["walls"]) % len(LINE_STYLES)])
             wf = r["comparison"]["wall_force"]
             if wf:  # the settled values stay in view; the start's transient may leave it
                 lo, hi = min(lo, wf["min"]), max(hi, wf["max"])
@@ -368,8 +391,8 @@ def section(rep):
             rep.written.append("validation_wall_force.png")
             md += ["![validation_wall_force](validation_wall_force.png)", "",
                    "Hydrostatic tank: the container's force from the fluid along g over the fluid's weight M g, "
-                   "against time; a panel per scenario and resolution, a colour per solver and wall option (solid "
-                   "mirror, dashed extrapolate); the grey band is the target 1 ± "
+                   "against time; a panel per scenario and resolution, a colour per solver, a line style per wall "
+                   f"option ({wall_styles_text(v)}); the grey band is the target 1 ± "
                    f"{100 * v['targets']['wall_force']:g}%, the dotted line the start of the last fifth.", ""]
         else:
             rep.skipped.append("validation_wall_force.png: no hydrostatic result has series.wall_force and "
