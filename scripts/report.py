@@ -22,11 +22,15 @@ DIR/report, DIR the first folder):
                              solver variant (matrices/work_precision*.json)
     stability.png/.md/.csv   ok / diverged over CFL numbers per solver and scene, the largest
                              stable CFL (matrices/stability*.json)
-    validation.md/.csv, validation_front.png, validation_hydrostatic.png
+    validation.md/.csv, validation_front.png, validation_hydrostatic.png,
+    validation_wall_force.png
                              the Martin & Moyce (1952) dam break and the hydrostatic tank
                              (cells of dam_break_mm* and hydrostatic* scenarios, compared by
                              scripts/validate_front.py) from folders without a report block
-                             or with one that names nothing (scenarios/matrices/validation*.json)
+                             or with one that names nothing (scenarios/matrices/validation*.json);
+                             the tank against the walls issue's targets per solver and wall
+                             option (boundary.pressure), and its wall force against the fluid's
+                             weight over time (from results that record series.wall_force)
     report.md                all of the above, the cells that did not finish, the context
 
 A matrix index with a "report" block feeds only the tables and plots it names; a folder
