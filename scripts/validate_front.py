@@ -23,8 +23,9 @@ Two kinds of result are recognised from their `run` block:
   run (t >= 0.8 sim_time) against rho0 |g| (H - y), y the probe's height above the floor and H
   the initial depth. Reported: the RMS over the probes of the relative error; the bottom error,
   the lowest probe (the mean of the probes at the lowest height, when a line of them lies on the
-  floor) against rho0 |g| (H - y) there: rho0 |g| H for probes on the floor; the bundled tanks'
-  lowest probe is at the first particle row, dx/2 above it; and the floor error, the probes'
+  floor) against rho0 |g| (H - y) there: rho0 |g| H for probes on the floor (the tables call it
+  the floor when it is at y = 0; the bundled tanks' lowest probe was at the first particle row,
+  dx/2 above it, before the walls issue moved it onto the floor); and the floor error, the probes'
   least-squares line extrapolated to the floor against rho0 |g| H (when they are at two heights
   or more).
   Beside these, the walls issue's targets (TARGETS below; a value is None, and its verdict None,
@@ -310,7 +311,9 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
     amplitude = (max(late) - min(late)) / 2 / p_H if late else None
 
     dim = run["dimension"]
-    speed_judged = dim != 3 or t[-1] >= TARGETS["v_end_after_3d"] - 1e-9
+    # The run's end (summary.sim_time), not the last series point's t: the series are measured
+    # every few steps, and a 3 s run's last point may lie just before 3 s.
+    speed_judged = dim != 3 or sim_time >= TARGETS["v_end_after_3d"] - 1e-9
     targets = {
         "floor": _verdict(bottom["rel_error"], lambda v: abs(v) <= TARGETS["floor"]),
         "line_rms": _verdict(line_rms, lambda v: v <= TARGETS["line_rms"]),
@@ -381,7 +384,7 @@ def target_cell(r, key, text=False):
 def target_legend():
     """The targets' thresholds, once, in words."""
     T = TARGETS
-    return (f"Targets (mean over the last fifth unless said): bottom, the lowest probe's relative error, within "
+    return (f"Targets (mean over the last fifth unless said): floor/bottom, the lowest probe's relative error, within "
             f"{100 * T['floor']:g}%; line RMS, the probes' RMS error over rho0 g H, at most {100 * T['line_rms']:g}%; "
             f"force/W, the container's force along g over the fluid's weight, within {100 * T['wall_force']:g}% of 1; "
             f"v_end/vH, the last point's largest speed over sqrt(g H), below {100 * T['v_end']:g}% (3D judged only "
@@ -407,9 +410,11 @@ def print_text(report, out):
         if report["front"]:
             print(file=out)
         print("Hydrostatic tank: probe pressure (mean over the last fifth) against rho0 g (H - y); RMS and largest "
-              "relative error per probe; bottom: the lowest probe; floor: the probes' line fit at y = 0", file=out)
-        print(f"{'scenario':<18} {'solver':<14} {'walls':<11} {'status':<8} {'RMS':>8} {'largest':>8} {'bottom':>8} "
-              f"{'(y, m)':>8} {'floor':>8}   file", file=out)
+              "relative error per probe; bottom (floor when at y = 0): the lowest probe; fit y=0: the probes' line at "
+              "the floor against rho0 g H", file=out)
+        low = "floor" if all(r["bottom"]["on_floor"] for r in report["hydrostatic"]) else "bottom"
+        print(f"{'scenario':<18} {'solver':<14} {'walls':<11} {'status':<8} {'RMS':>8} {'largest':>8} {low:>8} "
+              f"{'(y, m)':>8} {'fit y=0':>8}   file", file=out)
         for r in report["hydrostatic"]:
             fl = r["floor"]["rel_error"] if r["floor"] else None
             print(f"{r['scenario']:<18} {r['solver']:<14} {r['walls'] or '-':<11} {r['status']:<8} "
@@ -417,7 +422,7 @@ def print_text(report, out):
                   f"{r['bottom']['y']:8.5f} {pct(fl)}   {r['file']}", file=out)
         print(file=out)
         print(target_legend(), file=out)
-        print(f"{'scenario':<18} {'solver':<14} {'walls':<11} {'bottom':>10} {'line RMS':>10} {'force/W':>10} "
+        print(f"{'scenario':<18} {'solver':<14} {'walls':<11} {low:>10} {'line RMS':>10} {'force/W':>10} "
               f"{'v_end/vH':>10} {'KE ratio':>10} {'amplitude':>10}   file", file=out)
         for r in report["hydrostatic"]:
             cells = [target_cell(r, key, text=True) for key in TARGET_COLUMNS]

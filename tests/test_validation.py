@@ -225,6 +225,13 @@ class TestHydrostaticTargets(unittest.TestCase):
         full = self.compare(hf.tank_result(dimension=3, t_end=3.0, steps=300, v_end=0.03))
         self.assertIs(full["targets"]["v_end"], False)
         self.assertAlmostEqual(full["t_end"], 3.0)
+        # Measured every few steps, the last point may lie before the run's 3 s: still judged.
+        r = hf.tank_result(dimension=3, t_end=3.0, steps=300, v_end=0.01)
+        for key in ("t", "probe_pressure", "wall_force", "v_max", "kinetic_energy"):
+            del r["series"][key][-1]
+        c = self.compare(r)
+        self.assertAlmostEqual(c["t_end"], 2.99)
+        self.assertIs(c["targets"]["v_end"], True)
 
     def test_an_older_result_without_the_new_fields(self):
         errors = [0.004, -0.002, 0.003, 0.0, -0.005]
@@ -284,6 +291,7 @@ class TestScript(test_cli.SphbenchTestCase):
         proc = self.script(new, old)
         self.assertEqual(proc.returncode, 0, proc.stderr)
         targets = proc.stdout[proc.stdout.index("Targets"):].splitlines()
+        self.assertEqual(targets[1].split()[:4], ["scenario", "solver", "walls", "floor"])  # both on the floor
         line = [l for l in targets if l.endswith("new.json")][0]
         self.assertEqual(line.split()[:4], ["hydrostatic_2d", "wcsph", "extrapolate", "+3.00%"])
         self.assertIn("+3.00% no", line)

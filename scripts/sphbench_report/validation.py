@@ -326,7 +326,7 @@ def plot_validation_wall_force(v, path):
     plt = pyplot()
     panels = sorted({(r["cell"].scenario, round(r["resolution"], 6)) for r in rows})
     nr, nc = grid(len(panels))
-    fig, axes = plt.subplots(nr, nc, figsize=(5.2 * nc, 3.8 * nr), squeeze=False)
+    fig, axes = plt.subplots(nr, nc, figsize=(max(5.2 * nc, 10.0), 3.8 * nr), squeeze=False)  # room for the legend
     colour, _ = solver_styles(rows)  # a colour per solver, a line style per wall option
     walls = walls_in(rows)
     tol = v["targets"]["wall_force"]
