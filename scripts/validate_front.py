@@ -39,7 +39,10 @@ Two kinds of result are recognised from their `run` block:
   over the fifth before it (below 1: decaying); `amplitude`, (max - min) / 2 of the lowest
   probe (the mean of a line of them) over t >= 1 s, over rho0 |g| H. `walls` is the run's
   `boundary.pressure` (mirror | extrapolate). `targets` holds a verdict (true | false | None)
-  per target.
+  per target. The last fifth's means (the probes', the wall force's) are `summary.tail`'s where
+  the result has it (means over every measured step: the series are decimated, and a stride
+  aliases the step-to-step changes of the incompressible solvers' pressure), else the series
+  points' (older results); `means_from` says which.
 
 Prints a table per kind, or with --json one JSON document {"schema": "sphbench.validation/1",
 "front": [...], "hydrostatic": [...], "skipped": [...]} for a report to include. Exits 0 when
@@ -239,6 +242,30 @@ def wall_force_ratio(result):
     return (t_out, ratio) if ratio else None
 
 
+def summary_tail(result, n_probes, last_fraction=LAST_FRACTION):
+    """summary.tail when the result has it for this fraction (means over every measured step of the
+    last fifth, which the decimated series alias), else None (older results: the series' mean)."""
+    tail = (result.get("summary") or {}).get("tail")
+    if not isinstance(tail, dict) or _num(tail.get("fraction")) is None or abs(tail["fraction"] - last_fraction) > 1e-12:
+        return None
+    pm = tail.get("probe_pressure_mean")
+    if not isinstance(pm, list) or len(pm) != n_probes or any(_num(v) is None for v in pm):
+        return None
+    return tail
+
+
+def tail_wall_force_ratio(result, tail):
+    """summary.tail's container force (wall_force_mean, body 0) along g over summary.fluid_weight, or None."""
+    wf, weight = tail.get("wall_force_mean"), _num((result.get("summary") or {}).get("fluid_weight"))
+    g, gn = _gravity(result["run"])
+    if not isinstance(wf, list) or not wf or not isinstance(wf[0], list) or len(wf[0]) != len(g) or not weight:
+        return None
+    comps = [_num(c) for c in wf[0]]
+    if None in comps:
+        return None
+    return sum(c * gd for c, gd in zip(comps, g)) / gn / weight
+
+
 def _verdict(value, ok):
     return None if value is None else bool(ok(value))
 
@@ -258,10 +285,11 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
     rows = [k for k, tk in enumerate(t) if tk >= t_from]
     if not rows:
         raise Skip("no series point in the last fifth of the run")
+    tail = summary_tail(result, len(probes), last_fraction)
     out_probes = []
     for j, p in enumerate(probes):
         y = sign * p[down] - floor
-        mean = sum(pp[k][j] for k in rows) / len(rows)
+        mean = tail["probe_pressure_mean"][j] if tail else sum(pp[k][j] for k in rows) / len(rows)
         analytic = rho0 * gn * (H - y)
         out_probes.append({"position": p, "y": y, "p_sim": mean, "p_analytic": analytic,
                            "rel_error": (mean - analytic) / analytic if analytic > 0 else None})
@@ -292,6 +320,9 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
         last = [r for tk, r in zip(*wf) if tk >= t_from]
         if last:
             wall_force = {"mean": sum(last) / len(last), "min": min(last), "max": max(last), "points": len(last)}
+            tail_mean = tail and tail_wall_force_ratio(result, tail)
+            if tail_mean is not None:  # every measured step's mean; min and max stay the series points'
+                wall_force["mean"] = tail_mean
     # The largest speed at the end, over sqrt(|g| H).
     vmax = series.get("v_max")
     v_end = _num(vmax[-1]) if isinstance(vmax, list) and len(vmax) == len(t) else None
@@ -325,6 +356,8 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
     }
     out = _identity(path, result)
     out.update({"H": H, "rho0_g_H": p_H, "t_from": t_from, "t_end": t[-1], "points_averaged": len(rows),
+                "means_from": "summary.tail" if tail else "series",
+                "steps_averaged": tail["measured_steps"] if tail else len(rows),
                 "probes": out_probes, "rms": rms, "max_abs": abs(wet[k]["rel_error"]), "max_at_y": wet[k]["y"],
                 "bottom": bottom,
                 "floor": None if p_floor is None else {"p_sim": p_floor, "rel_error": (p_floor - p_H) / p_H},

@@ -16,6 +16,9 @@ written before they existed. Every number the targets judge is set exactly:
                            obstacle's slot) 0
     v_max:                 v_end sqrt(g H) (1 + (steps - k) / 10): the last point is v_end sqrt(g H)
     kinetic_energy:        5 before 0.6 t_end, 1 over the fifth before the last, ke_ratio after
+    summary.tail (only with tail=(probe errors, force ratio)): the last fifth's means over every
+                           measured step, set to rho0 g (H - y_j) (1 + e_j) and the ratio times W
+                           along g, apart from the series (which a stride would sample)
 """
 import math
 
@@ -26,7 +29,7 @@ P_H = RHO0 * G * H
 
 def tank_result(errors=(0.0,) * 5, probe_y=PROBE_Y, solver="wcsph", walls="mirror", dimension=2, t_end=2.0,
                 steps=200, ratio=1.0, spread=0.002, v_end=0.01, ke_ratio=0.5, amplitude=0.01, spacing=0.025,
-                older=False, name=None):
+                older=False, tail=None, name=None):
     width = 0.5
     t = [t_end * k / steps for k in range(steps + 1)]
     t_from, t_prev = 0.8 * t_end, 0.6 * t_end
@@ -78,6 +81,11 @@ def tank_result(errors=(0.0,) * 5, probe_y=PROBE_Y, solver="wcsph", walls="mirro
         summary["fluid_weight"] = weight
         summary["wall_force"] = {"bodies": ["container"], "mean": [[sum(w[0][d] for w in wf) / len(wf)
                                                                     for d in range(dimension)]]}
+    if tail is not None:
+        tail_errors, tail_ratio = tail
+        summary["tail"] = {"fraction": 0.2, "t_from": t_from, "measured_steps": 4 * len(last),
+                           "probe_pressure_mean": [RHO0 * G * (H - y) * (1 + e) for y, e in zip(probe_y, tail_errors)],
+                           "wall_force_mean": [[weight * tail_ratio * d for d in down], [0.0] * dimension]}
     return {"schema": "sphbench.result/1", "status": "ok",
             "context": {"git_commit": "0000000", "threads": 1, "build_type": "Release"},
             "run": run, "summary": summary, "samples": [], "series": series}

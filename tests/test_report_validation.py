@@ -136,6 +136,9 @@ SYNTHETIC = [
      dict(walls="mirror", spacing=0.0125, amplitude=0.08, v_end=0.03)),
     ("h3-dfsph-extrapolate-20", "dfsph", {"spacing": 0.025, "boundary.pressure": "extrapolate"},
      dict(walls="extrapolate", dimension=3, t_end=3.0, steps=300, ratio=0.999)),
+    # With summary.tail (every step's means) that differs from the series' mean: the tail is shown.
+    ("h2-iisph-tail-20", "iisph", {"spacing": 0.025, "boundary.pressure": "mirror"},
+     dict(walls="mirror", errors=[0.05, 0, 0, 0, 0], ratio=0.9, tail=([-0.003, 0, 0, 0, 0], 1.002))),
     # Older results: no walls issue fields; the second one's wall option comes from the matrix axis.
     ("h2-pcisph-old-20", "pcisph", {"spacing": 0.025}, dict(older=True)),
     ("h2-iisph-old-20", "iisph", {"spacing": 0.025, "boundary.pressure": "extrapolate"}, dict(older=True)),
@@ -192,7 +195,7 @@ class SyntheticTankReportTest(unittest.TestCase):
         walls = {cid: r["walls"] for cid, r in self.csv.items()}
         self.assertEqual(walls, {"h2-wcsph-mirror-20": "mirror", "h2-wcsph-extrapolate-20": "extrapolate",
                                  "h2-pcisph-mirror-40": "mirror", "h3-dfsph-extrapolate-20": "extrapolate",
-                                 "h2-pcisph-old-20": "", "h2-iisph-old-20": "extrapolate"})
+                                 "h2-pcisph-old-20": "", "h2-iisph-tail-20": "mirror", "h2-iisph-old-20": "extrapolate"})
         close = lambda got, want: math.isclose(float(got), want, rel_tol=1e-9, abs_tol=1e-12)  # noqa: E731
         r = self.csv["h2-wcsph-mirror-20"]
         self.assertTrue(close(r["resolution"], 20.0))
@@ -218,6 +221,13 @@ class SyntheticTankReportTest(unittest.TestCase):
         r = self.csv["h3-dfsph-extrapolate-20"]
         self.assertEqual((r["dimension"], r["v_end_ok"], r["wall_force_ok"]), ("3", "yes", "yes"))
         self.assertTrue(close(r["t_end"], 3.0))
+        r = self.csv["h2-iisph-tail-20"]
+        self.assertEqual(r["means_from"], "summary.tail")
+        self.assertTrue(close(r["bottom_rel_error"], -0.003))
+        self.assertTrue(close(r["wall_force_ratio"], 1.002))
+        self.assertTrue(close(r["wall_force_ratio_min"], 0.898))  # the series points' least
+        self.assertEqual((r["floor_ok"], r["wall_force_ok"]), ("yes", "yes"))
+        self.assertEqual({cid for cid, r in self.csv.items() if r["means_from"] == "summary.tail"}, {"h2-iisph-tail-20"})
         for cid in ("h2-pcisph-old-20", "h2-iisph-old-20"):
             r = self.csv[cid]
             for k in ("wall_force_ratio", "wall_force_ratio_min", "v_end_ratio", "ke_ratio", "wall_force_ok",
@@ -229,6 +239,7 @@ class SyntheticTankReportTest(unittest.TestCase):
         self.assertEqual(self.proc.returncode, 0, self.proc.stderr)
         # The thresholds are stated once, in the section's text.
         self.assertEqual(self.md.count("within 1% of 1"), 1)
+        self.assertIn("over every measured step (`summary.tail`) for 1 of 7 cells", self.md)
         self.assertIn("below 5%, judged for wcsph only", self.md)
         profile = md_rows(self.md, "| scenario | solver | walls | rows (H/dx) | probes |", "The walls issue")
         self.assertIn("| floor | line fit at y = 0 |", self.md)  # every lowest probe is on the floor
@@ -250,7 +261,8 @@ class SyntheticTankReportTest(unittest.TestCase):
         self.assertEqual(force["h2-pcisph-old-20"][5:8], ["–", "–", "–"])
         # Scenario, solver order, then the wall option in the cells' order: mirror, then extrapolate.
         self.assertEqual(list(self.csv), ["h2-wcsph-mirror-20", "h2-wcsph-extrapolate-20", "h2-pcisph-mirror-40",
-                                          "h2-pcisph-old-20", "h2-iisph-old-20", "h3-dfsph-extrapolate-20"])
+                                          "h2-pcisph-old-20", "h2-iisph-tail-20", "h2-iisph-old-20",
+                                          "h3-dfsph-extrapolate-20"])
 
     def test_wall_force_figure(self):
         self.assertEqual(self.proc.returncode, 0, self.proc.stderr)

@@ -246,6 +246,31 @@ class TestHydrostaticTargets(unittest.TestCase):
         self.assertAlmostEqual(c["amplitude"], 0.01, places=12)
         self.assertAlmostEqual(c["line_rms"], hf.line_rms(errors), places=12)
 
+    def test_summary_tail_replaces_the_series_mean(self):
+        # The series say 3% at the floor and a force ratio of 0.97; every step's means (summary.tail) say
+        # 0.2% and 1.003: the tail decides the floor, the line RMS and the mean force; min and max stay
+        # the series points'.
+        tail_errors = [0.002, 0.0, -0.001, 0.0, 0.0]
+        r = hf.tank_result([0.03, 0, 0, 0, 0], ratio=0.97, spread=0.01, tail=(tail_errors, 1.003))
+        c = self.compare(r)
+        self.assertEqual(c["means_from"], "summary.tail")
+        self.assertEqual(c["steps_averaged"], 4 * 41)
+        self.assertAlmostEqual(c["bottom"]["rel_error"], 0.002, places=12)
+        self.assertAlmostEqual(c["line_rms"], hf.line_rms(tail_errors), places=12)
+        self.assertAlmostEqual(c["wall_force"]["mean"], 1.003, places=12)
+        self.assertAlmostEqual(c["wall_force"]["min"], 0.96, places=12)
+        self.assertAlmostEqual(c["wall_force"]["max"], 0.98, places=12)
+        self.assertEqual((c["targets"]["floor"], c["targets"]["wall_force"]), (True, True))
+        # A tail of another fraction, or one with a probe missing, is not this mean: the series decide.
+        for change in (lambda t: t.update(fraction=0.1), lambda t: t["probe_pressure_mean"].pop()):
+            r2 = hf.tank_result([0.03, 0, 0, 0, 0], ratio=0.97, spread=0.01, tail=(tail_errors, 1.003))
+            change(r2["summary"]["tail"])
+            c = self.compare(r2)
+            self.assertEqual(c["means_from"], "series")
+            self.assertAlmostEqual(c["bottom"]["rel_error"], 0.03, places=12)
+            self.assertAlmostEqual(c["wall_force"]["mean"], 0.97, places=12)
+        self.assertEqual(self.compare(hf.tank_result(older=True))["means_from"], "series")
+
     def test_wall_force_series_and_a_bad_point(self):
         r = hf.tank_result(ratio=1.0, spread=0.0)
         r["series"]["wall_force"][-1] = [[None, None]]  # a non-finite force, written as null

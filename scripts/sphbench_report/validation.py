@@ -160,7 +160,14 @@ def hydrostatic_markdown(v):
         lines.append(f"| {md_escape(c['scenario'])} | {md_escape(r['label'])} | {_walls(r)} | {r['resolution']:.0f} | "
                      f"{len(c['probes'])} | {_rms_pct(c['rms'])} | {_pct(big['rel_error'])} ({c['max_at_y']:.4g}) | "
                      f"{bottom} | {_pct(fl)} | `{md_escape(r['cell'].id)}` |")
-    lines += ["", target_text(v["targets"]), "",
+    n_tail = sum(r["comparison"]["means_from"] == "summary.tail" for r in rows)
+    if n_tail == len(rows):
+        means = "The last fifth's means (probes, wall force) are over every measured step (`summary.tail`)."
+    else:
+        means = (f"The last fifth's means (probes, wall force) are over every measured step (`summary.tail`) for "
+                 f"{n_tail} of {len(rows)} cells; for the others, results without `summary.tail`, over the series "
+                 "points (decimated: a sample).")
+    lines += ["", means, "", target_text(v["targets"]), "",
               "| scenario | solver | walls | rows (H/dx) | floor | line RMS / ρ0 g H | wall force / weight | "
               "end speed / √(g H) (at t, s) | KE last / previous fifth | amplitude / ρ0 g H, t ≥ "
               f"{v['targets']['amplitude_from']:g} s | cell |",
@@ -192,7 +199,7 @@ VALIDATION_CSV_HEAD = ["kind", "scenario", "solver", "label", "walls", "dimensio
                        "max_at_shifted", "bottom_rel_error", "bottom_y", "floor_rel_error", "line_rms",
                        "wall_force_ratio", "wall_force_ratio_min", "wall_force_ratio_max", "v_end_ratio", "t_end",
                        "ke_ratio", "amplitude", "floor_ok", "line_rms_ok", "wall_force_ok", "v_end_ok",
-                       "ke_decaying_ok", "amplitude_ok", "cell"]
+                       "ke_decaying_ok", "amplitude_ok", "means_from", "cell"]
 TARGET_KEYS = ("floor", "line_rms", "wall_force", "v_end", "ke_decaying", "amplitude")
 
 
@@ -224,7 +231,8 @@ def validation_csv(v):
                     csv_number(c["floor"]["rel_error"] if c["floor"] else None), csv_number(c["line_rms"]),
                     csv_number(wf.get("mean")), csv_number(wf.get("min")), csv_number(wf.get("max")),
                     csv_number(c["v_end_ratio"]), csv_number(c["t_end"]), csv_number(c["ke_ratio"]),
-                    csv_number(c["amplitude"])] + [_yes_no(c["targets"][k]) for k in TARGET_KEYS] + [r["cell"].id])
+                    csv_number(c["amplitude"])] + [_yes_no(c["targets"][k]) for k in TARGET_KEYS]
+                   + [c["means_from"], r["cell"].id])
     return out.getvalue()
 
 
