@@ -147,9 +147,17 @@ class Wcsph final : public Solver<D> {
       slope[i] = wcsph_density_slope(rho[i], rho0, B, gamma);
     });
     pressure_force(s, this->m_grad, pr, this->m_a_pressure.data(), [](Index) {});
-    // rho(t + dt) = rho + dt (continuity + diffusion) at the start-of-step x and v.
+    // rho(t + dt) = rho + dt (continuity + diffusion) at the start-of-step x and the end-of-step
+    // v(t + dt) = v + dt (a_other + a_pressure): symplectic Euler of the (rho, v) pair, as the
+    // positions x(t + dt) = x + dt v(t + dt) are (the rate at the start-of-step v would be forward
+    // Euler for the pair, which gains acoustic energy every step: measured, see wcsph.hpp).
     const Real coef = Real(2 * m_delta) * s.dx * Real(m_c);  // 2 delta h_s c0, h_s = dx
-    const Vec<D>* v = s.fluid.v.data();
+    m_v_next.resize(count);
+    Vec<D>* v = m_v_next.data();
+    const Vec<D>* v0 = s.fluid.v.data();
+    const Vec<D>* a_other = this->m_a_other.data();
+    const Vec<D>* a_p = this->m_a_pressure.data();
+    parallel_for(n, [&](Index i) { v[i] = v0[i] + dt * (a_other[i] + a_p[i]); });  // integrate()'s v
     Real* next = m_rho_next.data();
     parallel_for(n, [&](Index i) {
       Real rate = density_rate_at(s, this->m_grad, v, i);  // [MC09 eq. 4, the continuity equation]
@@ -183,6 +191,7 @@ class Wcsph final : public Solver<D> {
   std::vector<Real> m_rho, m_rho_next;
   long long m_solved_step = -1;  // s.step of the last solve (-1: none yet)
   std::vector<Real> m_rho_slot, m_slope;  // per slot, this step
+  std::vector<Vec<D>> m_v_next;           // v(t + dt) per slot
 };
 
 }  // namespace
