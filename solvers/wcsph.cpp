@@ -162,7 +162,10 @@ class Wcsph final : public Solver<D> {
     parallel_for(n, [&](Index i) {
       Real rate = density_rate_at(s, this->m_grad, v, i);  // [MC09 eq. 4, the continuity equation]
       if (coef != Real(0)) rate += wcsph_diffusion_at(s, this->m_grad, rho, slope, coef, i);  // [FDR+19]
-      next[id[i]] = rho[i] + dt * rate;
+      // Not below rho0: the pressure is clamped at zero there anyway, and a particle that left
+      // the bulk (a splash) would otherwise carry an expansion to be repaid before the walls or
+      // the fluid push it (measured: dam_break_2d's run-up went through the lid at 8 m/s).
+      next[id[i]] = std::max(rho[i] + dt * rate, rho0);
     });
   }
   Real dt_bound(const State<D>& s, Real v_max, const TimeStepRule& rule) const override {
@@ -214,6 +217,9 @@ SolverInfo wcsph_info() {
        Json("continuity"), 0, 0, false, {"continuity", "summation"}},
       {"density_diffusion", ParamSpec::Kind::number,
        "delta of the delta-SPH density diffusion (Fourtakas et al. 2019); continuity density only", Json(0.1), 0, 1, false, {}},
+      // hydrostatic by default: measured against rest on hydrostatic_2d at 20 and 40 rows (delta
+      // 0.1): the floor probe's ringing after 1 s is 4.8% / 3.4% of rho0 g H against 87% / 50%
+      // from rest (wcsph.hpp).
       {"initial_density", ParamSpec::Kind::choice,
        "the continuity density at t = 0: rest (rho0) or hydrostatic (Tait at rho0 |g| depth below the top of the particle's column)",
        Json("hydrostatic"), 0, 0, false, {"hydrostatic", "rest"}},

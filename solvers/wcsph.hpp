@@ -19,10 +19,18 @@
 //    whose density is hydrostatic diffuses nothing; [FDR+19] expand about the free surface
 //    instead, rho0 ((1 + rho0 g.(x_j - x_i)/B)^(1/gamma) - 1), off by ~ rho0 |g| depth/B there).
 //    One step: p from the start-of-step density, the pressure force, then
-//    rho += dt Drho/Dt at the start-of-step positions and velocities (symplectic Euler). The
-//    density starts (parameter `initial_density`) at rho0 (`rest`) or hydrostatic (`hydrostatic`):
-//    rho0 (1 + rho0 |g| depth / B)^(1/gamma), depth below the top of the particle's column
-//    (wcsph_initial_depths).
+//    rho += dt Drho/Dt at the start-of-step positions and the end-of-step velocity
+//    v + dt (a_other + a_pressure), the one the positions move with: symplectic Euler of the
+//    (rho, v) pair. (The rate at the start-of-step v is forward Euler for the pair and gains
+//    acoustic energy every step: measured on hydrostatic_2d at 20 rows, delta 0, the mechanical
+//    energy rose 45-50% and the floor probe rang at 5.6 rho0 g H; with v(t + dt), no rise.)
+//    The density is kept at rho0 or above (where the clamped pressure is zero anyway), so that
+//    a particle that left the bulk is pushed back as soon as it is compressed again.
+//    The density starts (parameter `initial_density`) at rho0 (`rest`) or hydrostatic
+//    (`hydrostatic`, the default): rho0 (1 + rho0 |g| depth / B)^(1/gamma), depth below the top
+//    of the particle's column (wcsph_initial_depths). Default by measurement on hydrostatic_2d
+//    (delta 0.1, floor probe y = dx/2 over t >= 1 s): from rest the column compresses and rings,
+//    (max - min)/2 = 50% of rho0 g H at 40 rows, 87% at 20; hydrostatic, 3.4% and 4.8%.
 //  - `summation`: the shared summation density s.fluid.rho (the ablation: [BT07] as written).
 // s.fluid.rho stays the summation density in both modes (the metrics measure it for every
 // solver); s.fluid.p is the pressure of the density the solver used.
