@@ -58,8 +58,11 @@ std::vector<Real> wcsph_initial_depths(const State<D>& s) {
     // From the top down: a run ends where the gap below a particle reaches 1.5 dx.
     double top = col.back().first + 0.5 * dx;
     for (size_t k = col.size(); k-- > 0;) {
-      if (k + 1 < col.size() && col[k + 1].first - col[k].first >= 1.5 * dx) top = col[k].first + 0.5 * dx;
-      depth[size_t(col[k].second)] = Real(top - col[k].first);
+      const bool gap_above = k + 1 == col.size() || col[k + 1].first - col[k].first >= 1.5 * dx;
+      const bool gap_below = k == 0 || col[k].first - col[k - 1].first >= 1.5 * dx;
+      if (gap_above) top = col[k].first + 0.5 * dx;
+      // A run of one particle (a drop, a lone particle) is at the ambient pressure.
+      depth[size_t(col[k].second)] = gap_above && gap_below ? Real(0) : Real(top - col[k].first);
     }
   }
   return depth;
@@ -146,7 +149,9 @@ class Wcsph final : public Solver<D> {
       pr[i] = p[i] / (rho[i] * rho[i]);
       slope[i] = wcsph_density_slope(rho[i], rho0, B, gamma);
     });
-    pressure_force(s, this->m_grad, pr, this->m_a_pressure.data(), [](Index) {});
+    this->pressure_force_walls(s, pr, rho, this->m_a_pressure.data(), [](Index) {});
+    this->m_final_pr = pr;
+    this->m_final_rho = rho;
     // rho(t + dt) = rho + dt (continuity + diffusion) at the start-of-step x and the end-of-step
     // v(t + dt) = v + dt (a_other + a_pressure): symplectic Euler of the (rho, v) pair, as the
     // positions x(t + dt) = x + dt v(t + dt) are (the rate at the start-of-step v would be forward

@@ -88,8 +88,8 @@ inline Real wcsph_diffusion_at(const State<D>& s, const StepGradients<D>& grad, 
 // the fluid is cut into vertical columns of width dx (the horizontal coordinates, along axes
 // normal to gravity, floored to multiples of dx), each column into runs of particles whose
 // vertical gaps are below 1.5 dx (so that a block above a pool, as in splash_2d, is its own run);
-// depth is the run's highest particle centre + dx/2, minus the particle's height. Zero without
-// gravity.
+// depth is the run's highest particle centre + dx/2, minus the particle's height; a run of one
+// particle (a drop, a lone particle) has depth 0. Zero without gravity.
 template <int D>
 std::vector<Real> wcsph_initial_depths(const State<D>& s);
 

@@ -186,15 +186,23 @@ void check_probe_linear_field(KernelType t) {
     if (!inner.contains(x)) continue;
     EXPECT_NEAR(probe_pressure(s, x), field(x), 1e-5 * std::abs(field(x))) << kernel_name(t) << " at " << x.transpose();
   }
-  // Shepard reproduces a constant anywhere fluid is near, even at the lattice's edge and just
-  // outside it; far from all fluid the probe reads 0.
+  // Shepard reproduces a constant wherever the fluid covers at least half of the probe's
+  // support (no walls here: of all of it), up to the lattice's face; at its corners and outside
+  // the probe reads 0 (a dry sensor), and far from all fluid too.
   for (Index i = 0; i < s.fluid.size(); ++i) s.fluid.p[i] = Real(1234.5);
-  Vec<D> edge = box.min, outside = box.min, far = box.min;
+  Vec<D> face = Real(0.5) * (box.min + box.max);
+  face[0] = box.min[0] + Real(0.5) * dx;  // on the outer row's centres of a face
+  for (const Vec<D>& x : {face, Vec<D>(box.max - Vec<D>::Constant(dx / 3))}) {  // and inside a corner
+    ASSERT_GE(probe_completeness(s, x), probe_completeness_min) << kernel_name(t) << " at " << x.transpose();
+    EXPECT_NEAR(probe_pressure(s, x), 1234.5, 1e-6 * 1234.5) << kernel_name(t) << " at " << x.transpose();
+  }
+  Vec<D> corner = box.min, outside = box.min, far = box.min;
   outside.array() -= Real(0.3) * s.h;
   far.array() -= Real(2) * s.h;
-  for (const Vec<D>& x : {edge, outside, Vec<D>(box.max - Vec<D>::Constant(dx / 3))})
-    EXPECT_NEAR(probe_pressure(s, x), 1234.5, 1e-6 * 1234.5) << kernel_name(t) << " at " << x.transpose();
-  EXPECT_EQ(probe_pressure(s, far), 0.0);
+  for (const Vec<D>& x : {corner, outside, far}) {
+    EXPECT_LT(probe_completeness(s, x), probe_completeness_min) << kernel_name(t) << " at " << x.transpose();
+    EXPECT_EQ(probe_pressure(s, x), 0.0) << kernel_name(t) << " at " << x.transpose();
+  }
 }
 
 TEST(Metrics, ProbePressureInterpolatesLinearField) {
@@ -296,7 +304,7 @@ TEST(Metrics, MeasureStateCollectsEverything) {
   const DensityErrors e = density_errors(s);
   const StepMetrics m = measure_state<2>(s, {Vec<2>(Real(0.25), Real(0.25)), Vec<2>(5, 5)}, e);
   ASSERT_EQ(m.probe_pressure.size(), 2u);
-  EXPECT_NEAR(m.probe_pressure[0], 10.0, 1e-5);
+  EXPECT_NEAR(m.probe_pressure[0], 10.0, 1e-4);  // plus the body force's term, zero by symmetry to rounding
   EXPECT_EQ(m.probe_pressure[1], 0.0);
   EXPECT_NEAR(m.v_max, 1.0, 1e-6);
   EXPECT_EQ(m.kinetic_energy, kinetic_energy(s));

@@ -57,13 +57,16 @@ def expected_front(result, shift):
 
 
 def expected_tank(result):
-    """(RMS over the probes, bottom error) of the probe pressures averaged over t >= 0.8 sim_time."""
+    """(RMS over the probes, bottom error) of the probe pressures averaged over the last fifth: the
+    program's time average (summary.tail) where the result has it, else the series points'."""
     run, series = result["run"], result["series"]
     g, rho0, H = -run["physics"]["gravity"][1], run["physics"]["rest_density"], run["fluid"][0]["max"][1]
     rows = [k for k, t in enumerate(series["t"]) if t >= 0.8 * result["summary"]["sim_time"]]
+    tail = result["summary"].get("tail")
     errs = []
     for j, p in enumerate(run["measure"]["probes"]):
-        mean = sum(series["probe_pressure"][k][j] for k in rows) / len(rows)
+        mean = (tail["probe_pressure_mean"][j] if tail else
+                sum(series["probe_pressure"][k][j] for k in rows) / len(rows))
         errs.append(((mean - rho0 * g * (H - p[1])) / (rho0 * g * (H - p[1])), p[1]))
     bottom = min(errs, key=lambda e: e[1])[0]  # the bundled tank's probes are at distinct heights
     return math.sqrt(sum(e * e for e, _ in errs) / len(errs)), bottom

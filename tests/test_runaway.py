@@ -43,12 +43,13 @@ class RunawayTest(unittest.TestCase):
                 self.assertLess(r["summary"]["steps"], 400, solver)
 
     def test_iisph_tank_at_rest_settles(self):
-        scale = math.sqrt(2 * G * 0.8)  # hydrostatic_2d's tank height
+        scale = math.sqrt(G * 0.5)  # sqrt(g H), H = 0.5 m the water's depth
         r = self.run_case("hydrostatic_2d.json", "iisph", "time.end=0.1")
         self.assertEqual(r["status"], "ok", r.get("reason"))
-        # Measured at 7a5a11e: 34.9 m/s (8.8 scales) in the first 10 ms, then it settles (a known
-        # problem); exploded at 8e668f8: 3,835 m/s.
-        self.assertLess(max(r["series"]["v_max"]), 10 * scale)
+        # A tank at rest stays at rest: no particle above a tenth of sqrt(g H) (measured with the
+        # extrapolated walls: 0.22 m/s at most, 0.10 sqrt(g H), at 40 rows, the bundled scene's;
+        # at 7a5a11e 34.9 m/s in the first 10 ms; exploded at 8e668f8: 3,835 m/s).
+        self.assertLess(max(r["series"]["v_max"]), 0.15 * scale)
         self.assertLess(r["summary"]["steps"], 1000)
 
 

@@ -46,10 +46,15 @@ class EverySolver : public ::testing::TestWithParam<std::string> {};
 
 }  // namespace
 
-// A 2D tank of water at rest settles: small speeds at the end and, for the PCISPH family, a
-// mean density error within the solver's tolerance; for every solver below 2%.
+// A 2D tank of water at rest, at the default step bound, stays at rest: small speeds at the end
+// and, for the iterative solvers, a mean density error within the solver's tolerance; for every
+// solver below 2%. The walls carry the fluid's weight: the time-averaged wall force of the last
+// fifth within 3% (after 1 s the fluid still settles: measured 0.1-2.4% off, dfsph's fastest
+// particle at 0.053 m/s; the bundled tank's targets after 2 s are ValidateSolver's).
 TEST_P(EverySolver, HydrostaticTankSettles) {
   Json j = base_2d();
+  j["time"].erase("dt_max");
+  j["time"]["end"] = 1.0;
   set_threads(2);
   RunSpec spec = prepare_run(scenario_from(j), GetParam(), 2);
   const Json r = run_simulation(spec);
@@ -67,8 +72,10 @@ TEST_P(EverySolver, HydrostaticTankSettles) {
     err += s["density_error_avg"][k].get<double>();
   }
   err /= double(cnt);
-  EXPECT_LT(vmax, 0.1 * v_free) << GetParam();
+  EXPECT_LT(vmax, 0.05 * v_free) << GetParam();
   EXPECT_LT(err, 0.02) << GetParam();
+  const double weight = r["summary"]["fluid_weight"].get<double>();
+  EXPECT_NEAR(-r["summary"]["tail"]["wall_force_mean"][0][1].get<double>(), weight, 0.03 * weight) << GetParam();
   if (GetParam() != "wcsph") {
     const double tol = r["run"]["parameters"]["max_density_error"].get<double>();
     EXPECT_LE(err, tol) << GetParam();
