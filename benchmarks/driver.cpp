@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -484,24 +485,52 @@ Json run_dim(const RunSpec& spec) {
     // dt (the series are decimated, and the incompressible solvers' pressure changes from step
     // to step with the iteration count and the step: a decimated or per-step mean aliases; the
     // time average of the wall force is what the fluid's momentum balance fixes).
-    const double t_from = (1 - tail_fraction) * s.t;
+    // Beside the means: each probe's and each force component's range over the tail, the
+    // kinetic energy's time average over the tail and over the window of the same length before
+    // it (decaying: below 1), and the largest speed of the last measured step; a digest of the
+    // result (series removed) keeps what the tank-at-rest validation reads.
+    const double t_from = (1 - tail_fraction) * s.t, t_before = (1 - 2 * tail_fraction) * s.t;
+    const double inf = std::numeric_limits<double>::infinity();
     std::vector<double> tail_force(mean.size(), 0.0), tail_probe(probes.size(), 0.0);
+    std::vector<double> force_min(mean.size(), inf), force_max(mean.size(), -inf);
+    std::vector<double> probe_min(probes.size(), inf), probe_max(probes.size(), -inf);
     size_t nt = 0;
-    double tw = 0;
-    for (auto& r : rec.rows)
-      if (r.measured && r.t_start >= t_from && r.wall_force.size() == mean.size()) {
-        ++nt;
-        tw += r.dt;
-        for (size_t k = 0; k < mean.size(); ++k) tail_force[k] += r.dt * r.wall_force[k];
-        for (size_t k = 0; k < probes.size() && k < r.m.probe_pressure.size(); ++k) tail_probe[k] += r.dt * r.m.probe_pressure[k];
+    double tw = 0, ke = 0, ke_before = 0, tw_before = 0, v_last = 0;
+    for (auto& r : rec.rows) {
+      if (!r.measured) continue;
+      v_last = r.m.v_max;
+      if (r.t_start >= t_before && r.t_start < t_from) ke_before += r.dt * r.m.kinetic_energy, tw_before += r.dt;
+      if (r.t_start < t_from || r.wall_force.size() != mean.size()) continue;
+      ++nt;
+      tw += r.dt;
+      ke += r.dt * r.m.kinetic_energy;
+      for (size_t k = 0; k < mean.size(); ++k) {
+        tail_force[k] += r.dt * r.wall_force[k];
+        force_min[k] = std::min(force_min[k], r.wall_force[k]);
+        force_max[k] = std::max(force_max[k], r.wall_force[k]);
       }
+      for (size_t k = 0; k < probes.size() && k < r.m.probe_pressure.size(); ++k) {
+        tail_probe[k] += r.dt * r.m.probe_pressure[k];
+        probe_min[k] = std::min(probe_min[k], r.m.probe_pressure[k]);
+        probe_max[k] = std::max(probe_max[k], r.m.probe_pressure[k]);
+      }
+    }
     for (auto& v : tail_force) v = tw > 0 ? v / tw : 0.0;
     for (auto& v : tail_probe) v = tw > 0 ? v / tw : 0.0;
+    for (auto* a : {&force_min, &force_max, &probe_min, &probe_max})
+      for (auto& v : *a) v = std::isfinite(v) ? v : 0.0;  // no step in the tail
     result["summary"]["tail"] = {{"fraction", tail_fraction},
                                  {"t_from", t_from},
                                  {"measured_steps", nt},
                                  {"probe_pressure_mean", tail_probe},
-                                 {"wall_force_mean", body_vectors(tail_force, D)}};
+                                 {"probe_pressure_min", probe_min},
+                                 {"probe_pressure_max", probe_max},
+                                 {"wall_force_mean", body_vectors(tail_force, D)},
+                                 {"wall_force_min", body_vectors(force_min, D)},
+                                 {"wall_force_max", body_vectors(force_max, D)},
+                                 {"kinetic_energy_mean", tw > 0 ? ke / tw : 0.0},
+                                 {"kinetic_energy_mean_before", tw_before > 0 ? ke_before / tw_before : 0.0},
+                                 {"v_max_last", v_last}};
     result["summary"]["fluid_mass"] = double(s.mass) * double(s.fluid.size());
     result["summary"]["fluid_weight"] = double(s.mass) * double(s.fluid.size()) * double(s.gravity.norm());
   }
