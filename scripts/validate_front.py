@@ -271,21 +271,23 @@ def _verdict(value, ok):
 
 
 def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
-    run, series = result["run"], result["series"]
+    run = result["run"]
+    # A digest (scripts/digest_results.py) has no series: then everything comes from summary.tail.
+    series = result.get("series") or {"t": [], "probe_pressure": []}
     g, gn, down, sign, floor, H = tank_geometry(run)
     rho0 = run["physics"]["rest_density"]
     probes = run["measure"]["probes"]
     if not probes:
         raise Skip("no pressure probes")
     t, pp = series["t"], series["probe_pressure"]
-    if not t:
-        raise Skip("the series are empty")
+    tail = summary_tail(result, len(probes), last_fraction)
+    if not t and not tail:
+        raise Skip("the series are empty and the summary has no tail")
     sim_time = result["summary"]["sim_time"]
     t_from = (1 - last_fraction) * sim_time
     rows = [k for k, tk in enumerate(t) if tk >= t_from]
-    if not rows:
+    if not rows and not tail:
         raise Skip("no series point in the last fifth of the run")
-    tail = summary_tail(result, len(probes), last_fraction)
     out_probes = []
     for j, p in enumerate(probes):
         y = sign * p[down] - floor
@@ -323,23 +325,47 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
             tail_mean = tail and tail_wall_force_ratio(result, tail)
             if tail_mean is not None:  # every measured step's mean; min and max stay the series points'
                 wall_force["mean"] = tail_mean
+    elif tail and tail_wall_force_ratio(result, tail) is not None:
+        # A digest: the tail's mean and its range over every measured step (gravity lies along
+        # one axis in a tank, so the range of the component along it is the range along g).
+        weight = _num(result["summary"].get("fluid_weight"))
+        lo, hi = tail.get("wall_force_min"), tail.get("wall_force_max")
+        along = lambda v: -sign * v[0][down] / weight  # noqa: E731  (sign: +1 when g points to -axis)
+        rng = sorted([along(lo), along(hi)]) if lo and hi and weight else [None, None]
+        wall_force = {"mean": tail_wall_force_ratio(result, tail), "min": rng[0], "max": rng[1],
+                      "points": tail.get("measured_steps")}
     # The largest speed at the end, over sqrt(|g| H).
     vmax = series.get("v_max")
-    v_end = _num(vmax[-1]) if isinstance(vmax, list) and len(vmax) == len(t) else None
+    v_end = _num(vmax[-1]) if isinstance(vmax, list) and vmax and len(vmax) == len(t) else None
+    if v_end is None and tail:
+        v_end = _num(tail.get("v_max_last"))
     v_end_ratio = None if v_end is None else v_end / math.sqrt(gn * H)
-    # Kinetic energy: the last fifth's mean against the fifth before it.
+    # Kinetic energy: the last fifth's mean against the fifth before it (the tail's time
+    # averages where the result has them, else the series points').
     ke = series.get("kinetic_energy")
     ke_last = ke_prev = ke_ratio = None
-    if isinstance(ke, list) and len(ke) == len(t):
+    if tail and _num(tail.get("kinetic_energy_mean")) is not None and _num(tail.get("kinetic_energy_mean_before")):
+        ke_last, ke_prev = tail["kinetic_energy_mean"], tail["kinetic_energy_mean_before"]
+        ke_ratio = ke_last / ke_prev
+    elif isinstance(ke, list) and len(ke) == len(t):
         t_prev = (1 - 2 * last_fraction) * sim_time
         ke_last = _mean([_num(ke[k]) for k in rows])
         ke_prev = _mean([_num(ke[k]) for k, tk in enumerate(t) if t_prev <= tk < t_from])
         if ke_last is not None and ke_prev:
             ke_ratio = ke_last / ke_prev
-    # The floor probe's oscillation from amplitude_from on: (max - min) / 2 over rho0 |g| H.
+    # The floor probe's oscillation from amplitude_from on: (max - min) / 2 over rho0 |g| H; a
+    # digest has only the tail's range (the last fifth, inside "from amplitude_from on" for runs
+    # of at least amplitude_from / 0.8 s): the mean of the floor probes' half ranges.
     low_j = [j for j, q in enumerate(out_probes) if q["rel_error"] is not None and abs(q["y"] - y_low) <= 1e-9]
     late = [sum(pp[k][j] for j in low_j) / len(low_j) for k, tk in enumerate(t) if tk >= TARGETS["amplitude_from"]]
-    amplitude = (max(late) - min(late)) / 2 / p_H if late else None
+    amplitude_over = None
+    if late:
+        amplitude, amplitude_over = (max(late) - min(late)) / 2 / p_H, f"t >= {TARGETS['amplitude_from']:g} s"
+    elif tail and tail.get("probe_pressure_min") and tail.get("probe_pressure_max"):
+        half = [(tail["probe_pressure_max"][j] - tail["probe_pressure_min"][j]) / 2 for j in low_j]
+        amplitude, amplitude_over = sum(half) / len(half) / p_H, "the last fifth"
+    else:
+        amplitude = None
 
     dim = run["dimension"]
     # The run's end (summary.sim_time), not the last series point's t: the series are measured
@@ -355,7 +381,8 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
                               lambda v: v < TARGETS["amplitude"]),
     }
     out = _identity(path, result)
-    out.update({"H": H, "rho0_g_H": p_H, "t_from": t_from, "t_end": t[-1], "points_averaged": len(rows),
+    out.update({"H": H, "rho0_g_H": p_H, "t_from": t_from, "t_end": t[-1] if t else sim_time,
+                "points_averaged": len(rows), "amplitude_over": amplitude_over,
                 "means_from": "summary.tail" if tail else "series",
                 "steps_averaged": tail["measured_steps"] if tail else len(rows),
                 "probes": out_probes, "rms": rms, "max_abs": abs(wet[k]["rel_error"]), "max_at_y": wet[k]["y"],

@@ -370,6 +370,36 @@ class TestScript(test_cli.SphbenchTestCase):
         self.assertGreater(x[-1], 3 * x[0])
 
 
+    def test_a_digest_reads_like_its_result(self):
+        """A digest (scripts/digest_results.py: the series removed) is judged from summary.tail: the
+        same means, wall force, kinetic-energy ratio and end speed as the whole result."""
+        tank = os.path.join(self.tmp, "tank_digest.json")
+        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", "pcisph",
+                                  "--set", "spacing=0.05", "--set", "time.end=0.3", "--threads", "1", "--quiet",
+                                  "--out", tank], self.tmp)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        with open(tank, encoding="utf-8") as f:
+            whole = json.load(f)
+        digest = dict(whole)
+        del digest["series"]
+        _, a = validate_front.analyse("whole.json", whole, TABLE)
+        _, b = validate_front.analyse("digest.json", digest, TABLE)
+        self.assertEqual(a["means_from"], "summary.tail")
+        self.assertEqual(b["means_from"], "summary.tail")
+        for key in ("line_rms", "ke_ratio"):
+            self.assertEqual(a[key], b[key], key)
+        self.assertEqual(a["bottom"]["rel_error"], b["bottom"]["rel_error"])
+        self.assertEqual(a["wall_force"]["mean"], b["wall_force"]["mean"])
+        self.assertAlmostEqual(b["wall_force"]["mean"], 1.0, delta=0.2)
+        self.assertLessEqual(b["wall_force"]["min"], b["wall_force"]["mean"])
+        self.assertGreaterEqual(b["wall_force"]["max"], b["wall_force"]["mean"])
+        # The end speed: the last measured step's (the series' last point may be a stride earlier).
+        self.assertEqual(b["v_end"], whole["summary"]["tail"]["v_max_last"])
+        self.assertAlmostEqual(a["v_end"], b["v_end"], delta=0.2 * b["v_end"] + 1e-6)
+        self.assertEqual(b["amplitude_over"], "the last fifth")
+        self.assertEqual(set(a["targets"]), set(b["targets"]))
+
+
 def front_case(name, value, pointer, schema, expect=None):
     def change(doc):
         doc["measure"]["front"] = value
