@@ -45,7 +45,8 @@ template <int D>
 Real Solver<D>::capped_dt(Real free_dt, const State<D>& s, const TimeStepRule& rule) const {
   const Real dt = carried_dt(free_dt, rule);
   // The step to the next stop, in double: the state lands on it exactly (step()).
-  return step_reaches_stop(s.t, dt, rule.t_stop) ? Real(rule.t_stop - s.t) : dt;
+  if (step_reaches_stop(s.t, dt, rule.t_stop)) return Real(rule.t_stop - s.t);
+  return rule.fixed ? dt : Real(stop_split_dt(s.t, dt, rule.t_stop));
 }
 
 template <int D>

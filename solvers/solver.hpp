@@ -55,7 +55,12 @@ struct TimeStepRule {
   // after every other bound, fixed dt included: a step that would reach or cross it ends
   // exactly there (shortened), and so does one that would stop short of it by at most
   // stop_merge_fraction of the step (stretched by at most that fraction), so that no sliver
-  // of a step is left over. Must lie after the state's time.
+  // of a step is left over. Adaptive steps also split what is left into two equal steps when
+  // it is more than one step and less than two (stop_split_dt), so that the step before a stop
+  // is never a sliver: an incompressible solve removes the state's density error within the
+  // step, at a pressure that grows as 1/dt^2 (measured: a 0.5 us last step of a 0.24 ms run
+  // pushed on the floor of a tank at rest with 74,000 times the fluid's weight, and that one
+  // step moved the last fifth's mean wall force by 6.6%). Must lie after the state's time.
   double t_stop = std::numeric_limits<double>::infinity();
   // Step rejection (iterative solvers): a step whose pressure solve fails (its iteration
   // diverged at max_iterations, or the step carries the largest predicted compression over
@@ -81,6 +86,14 @@ inline double cfl_step(double cfl, double dx, double v_max, double a_max) {
 // Whether a step of length dt from time t ends at the stop t_stop (see TimeStepRule::t_stop).
 inline bool step_reaches_stop(double t, double dt, double t_stop) {
   return t_stop - t <= dt * (1 + stop_merge_fraction);
+}
+
+// An adaptive step dt from t toward the stop t_stop that does not reach it: half of what is
+// left when that is under two steps (the two steps to the stop are then equal, neither a
+// sliver), else dt itself.
+inline double stop_split_dt(double t, double dt, double t_stop) {
+  const double left = t_stop - t;
+  return left < 2 * dt ? 0.5 * left : dt;
 }
 
 // What solve_pressure reports for one step.

@@ -125,6 +125,25 @@ TEST(RunStops, ASliverLeftByRoundingIsMergedIntoTheLastStep) {
   EXPECT_LE(last, double(Real(0.002)) * (1 + stop_merge_fraction));
 }
 
+// Under adaptive steps the step before a stop is never a sliver: what is left after the last
+// whole step, when under two steps, is taken in two equal halves.
+TEST(RunStops, AdaptiveStepsSplitTheLastTwoStepsEvenly) {
+  EXPECT_DOUBLE_EQ(stop_split_dt(1.0, 0.5, 1.9), 0.45);  // 0.9 left: two of 0.45, not 0.5 + 0.4
+  EXPECT_DOUBLE_EQ(stop_split_dt(1.0, 0.5, 2.1), 0.5);   // 1.1 left: a whole step first
+  EXPECT_DOUBLE_EQ(stop_split_dt(1.0, 0.5, 1.5000001), 0.25000005);
+  TempDir dir;
+  const std::vector<double> times = {0.0123, 0.02};
+  const Json r = run(tank({{"end", 0.0371}, {"dt", "cfl"}, {"dt_max", 0.003}}, times), (dir.path / "split.json").string());
+  ASSERT_EQ(r["status"], "ok");
+  const Json& dt = r["series"]["dt"];
+  const Json& t = r["series"]["t"];
+  // Every step is at least half of the step before it, except where the rule itself shrank the
+  // step (iteration adaptation: 0.9 a step at most, rejection: halves).
+  for (size_t k = 1; k < dt.size(); ++k)
+    EXPECT_GE(dt[k].get<double>(), 0.45 * dt[k - 1].get<double>()) << "step " << k << " at t = " << t[k].get<double>();
+  check_snapshots(r, {0.0123, 0.02}, dir, "split");
+}
+
 TEST(RunStops, StepReachesStopRule) {
   EXPECT_TRUE(step_reaches_stop(1.0, 0.5, 1.4));    // would cross: shortened
   EXPECT_TRUE(step_reaches_stop(1.0, 0.5, 1.5));    // lands exactly

@@ -167,10 +167,20 @@ def hydrostatic_markdown(v):
         means = (f"The last fifth's means (probes, wall force) are over every measured step (`summary.tail`) for "
                  f"{n_tail} of {len(rows)} cells; for the others, results without `summary.tail`, over the series "
                  "points (decimated: a sample).")
+    # A digest (no series) gives the amplitude over the last fifth only, and the end speed of the
+    # last measured step: the section says so.
+    overs = {r["comparison"].get("amplitude_over") for r in rows} - {None}
+    amp_head = (f"t ≥ {v['targets']['amplitude_from']:g} s" if overs <= {f"t >= {v['targets']['amplitude_from']:g} s"}
+                else "the last fifth" if overs == {"the last fifth"} else "t ≥ 1 s or the last fifth")
+    digests = sum(r["comparison"].get("amplitude_over") == "the last fifth" for r in rows)
+    if digests:
+        means += (f" {digests} of {len(rows)} cells are digests (no series, scripts/digest_results.py): their "
+                  "amplitude is the floor probe's half range over the last fifth (`summary.tail`), their end speed "
+                  "the last measured step's, their wall force's least and largest every measured step's.")
     lines += ["", means, "", target_text(v["targets"]), "",
               "| scenario | solver | walls | rows (H/dx) | floor | line RMS / ρ0 g H | wall force / weight | "
-              "end speed / √(g H) (at t, s) | KE last / previous fifth | amplitude / ρ0 g H, t ≥ "
-              f"{v['targets']['amplitude_from']:g} s | cell |",
+              "end speed / √(g H) (at t, s) | KE last / previous fifth | amplitude / ρ0 g H, "
+              f"{amp_head} | cell |",
               "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         c, ok = r["comparison"], r["comparison"]["targets"]
