@@ -149,9 +149,6 @@ class Wcsph final : public Solver<D> {
       pr[i] = p[i] / (rho[i] * rho[i]);
       slope[i] = wcsph_density_slope(rho[i], rho0, B, gamma);
     });
-    this->pressure_force_walls(s, pr, rho, this->m_a_pressure.data(), [](Index) {});
-    this->m_final_pr = pr;
-    this->m_final_rho = rho;
     // rho(t + dt) = rho + dt (continuity + diffusion) at the start-of-step x and the end-of-step
     // v(t + dt) = v + dt (a_other + a_pressure): symplectic Euler of the (rho, v) pair, as the
     // positions x(t + dt) = x + dt v(t + dt) are (the rate at the start-of-step v would be forward
@@ -162,7 +159,11 @@ class Wcsph final : public Solver<D> {
     const Vec<D>* v0 = s.fluid.v.data();
     const Vec<D>* a_other = this->m_a_other.data();
     const Vec<D>* a_p = this->m_a_pressure.data();
-    parallel_for(n, [&](Index i) { v[i] = v0[i] + dt * (a_other[i] + a_p[i]); });  // integrate()'s v
+    // The pressure force, and integrate()'s v(t + dt) in the same loop (slot i, right after a_p[i]).
+    this->pressure_force_walls(s, pr, rho, this->m_a_pressure.data(),
+                               [&](Index i) { v[i] = v0[i] + dt * (a_other[i] + a_p[i]); });
+    this->m_final_pr = pr;
+    this->m_final_rho = rho;
     Real* next = m_rho_next.data();
     parallel_for(n, [&](Index i) {
       Real rate = density_rate_at(s, this->m_grad, v, i);  // [MC09 eq. 4, the continuity equation]
