@@ -387,6 +387,7 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   r["seed"] = sc.seed;
   r["boundary"] = {{"volume", sc.boundary_volume}, {"pressure", sc.boundary_pressure}, {"slip", sc.boundary_slip}, {"layers", boundary_layers}};
   r["jitter"] = sc.jitter;
+  r["neighbours"] = {{"skin", sc.neighbour_skin}};
   r["physics"] = {{"rest_density", sc.rest_density}, {"gravity", sc.gravity}, {"viscosity", sc.viscosity},
                   {"kernel", kernel_name(sc.kernel)}};
   Json t = {{"end", sc.t_end}, {"cfl", sc.cfl}, {"dt_max", sc.dt_max},
@@ -478,6 +479,7 @@ Json run_dim(const RunSpec& spec) {
   const TimeStepRule base_rule = time_rule(sc);
   Progress progress(spec);
   using Clock = std::chrono::steady_clock;
+  const long long builds_before = s.neighbour_builds;
   const auto t0 = Clock::now();
   std::string status = "ok", reason;
   double failed_at = 0;
@@ -535,6 +537,8 @@ Json run_dim(const RunSpec& spec) {
     result["failed_at"] = failed_at;
   }
   result["summary"] = summarise(rec.rows, s.t, wall);
+  // The steps that rebuilt the neighbour lists (every step without neighbours.skin).
+  result["summary"]["neighbour_builds"] = s.neighbour_builds - builds_before;
   // The lowest point of the container along gravity: max over the box of g . x.
   double g_dot_floor = 0;
   for (int k = 0; k < D; ++k)

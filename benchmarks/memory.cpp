@@ -38,11 +38,16 @@ MemoryEstimate estimate_dim(const Scenario& sc) {
   // neighbours in the fluid (the rest is wall); walls the fluid never touches have none.
   const double fb_pairs = std::min(n, nb) * nf / 2;
   const double fb = n > 0 ? fb_pairs / n : 0;
+  // Verlet lists (neighbours.skin): the builds' candidates within h (1 + skin), (1 + skin)^D
+  // times the pairs, beside the kept lists, their filter scratch and the build's positions.
+  const double skin = sc.neighbour_skin, verlet = skin > 0 ? 1 : 0;
+  const double grow = std::pow(1 + skin, D), nc = nf * grow, fbc = fb * grow;
   e.per_fluid = 2 * V + 2 * R + I   // x, v, rho, p, id
                 + I + 8             // grid: sorted slot, build key
                 + 2 * I             // ff and fb offsets
-                + 3 * nf * I        // ff indices, their query buffer, a reallocated copy
-                + 2 * fb * I        // fb indices and their query buffer
+                + 3 * nc * I        // ff (or its candidates) indices, their query buffer, a reallocated copy
+                + 2 * fbc * I       // fb (or its candidates) indices and their query buffer
+                + verlet * ((nf + fb + nc) * I + 2 * I + V)  // kept ff, fb, the filter scratch, their offsets, x at the build
                 + 3 * V + R         // a_other, a_pressure, pass scratch; the gradients' boundary sum
                 + nf * R            // the step's dW/dr / r per fluid pair
                 + fb * R            // ... and per fluid-boundary pair
@@ -52,10 +57,10 @@ MemoryEstimate estimate_dim(const Scenario& sc) {
   // holds the boundary-boundary lists (at most nf per particle).
   // The walls' pressure field adds an offset, the hydrostatic term, pr_b, the body and the
   // active list per boundary particle (common/walls.hpp).
-  e.per_boundary = V + 2 * R + I + nf * I + 3 * I + 2 * R + I;
-  // Grid cells of size h (2 dx) over the container, at most 4 n + 4096 (neighbour_search.cpp).
+  e.per_boundary = V + 2 * R + I + nc * I + 3 * I + 2 * R + I;
+  // Grid cells of size h (1 + skin) over the container, at most 4 n + 4096 (neighbour_search.cpp).
   double cells = 1;
-  for (int d = 0; d < D; ++d) cells *= std::floor((sc.container.max[d] - sc.container.min[d]) / (2 * double(dx))) + 3;
+  for (int d = 0; d < D; ++d) cells *= std::floor((sc.container.max[d] - sc.container.min[d]) / (2 * double(dx) * (1 + skin))) + 3;
   cells = std::min(cells, 4 * n + 4096);
   e.grid = 2 * I * cells;
   e.fixed = fixed_bytes;

@@ -296,6 +296,7 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
     const std::string def_slip = s.boundary_slip;
     s.boundary_slip = b->enumeration("slip", {"free_slip", "no_slip"}, &def_slip);
   }
+  if (auto nb = r.optional_object("neighbours")) s.neighbour_skin = nb->number_or("skin", s.neighbour_skin, 0.0, 1.0);
   if (auto p = r.optional_object("physics")) {
     s.rest_density = p->number_or("rest_density", 1000.0, 0.0, inf, true);
     s.gravity = p->has("gravity") ? p->vector("gravity", D) : std::vector<double>{};

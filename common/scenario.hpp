@@ -85,6 +85,7 @@ struct Scenario {
   std::string boundary_volume = "lattice";  // "lattice" | "akinci", see setup.hpp
   std::string boundary_pressure = "extrapolate";  // "mirror" | "extrapolate", see common/walls.hpp
   std::string boundary_slip = "free_slip";  // "free_slip" | "no_slip": the viscosity acts against the walls or not (sph_passes.hpp)
+  double neighbour_skin = 0.2;  // neighbours.skin: the Verlet skin as a fraction of the support radius (common/state.hpp)
   double rest_density = 1000;
   std::vector<double> gravity;
   double viscosity = 0.001;

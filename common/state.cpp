@@ -1,5 +1,8 @@
 #include "common/state.hpp"
 
+#include <algorithm>
+
+#include "common/input_error.hpp"
 #include "common/parallel.hpp"
 
 namespace sph {
@@ -31,8 +34,9 @@ void FluidParticles<D>::permute(const std::vector<Index>& order) {
 
 template <int D>
 void State<D>::init_boundary() {
-  m_fluid_grid = GridSearch<D>(h);
-  m_boundary_grid = GridSearch<D>(h);
+  SPH_CHECK(skin >= 0, "the neighbour-list skin is negative");
+  m_fluid_grid = GridSearch<D>(h + skin);
+  m_boundary_grid = GridSearch<D>(h + skin);
   m_boundary_grid.build(boundary.x.data(), boundary.size());
   // The boundary is static: put it in cell order once, so that the fluid-boundary lists walk
   // it in memory order (and the grid needs no indirection).
@@ -57,13 +61,68 @@ void State<D>::init_boundary() {
 }
 
 template <int D>
+bool State<D>::moved_less_than_half_skin() const {
+  const Index n = fluid.size();
+  if (skin <= 0 || m_x_built.size() != size_t(n) || n == 0) return false;
+  // A margin of 1e-4 of the bound covers the rounding of the distances (Real).
+  const double half = 0.5 * double(skin) * (1.0 - 1e-4);
+  const Vec<D>* x = fluid.x.data();
+  const Vec<D>* x0 = m_x_built.data();
+  return parallel_max(n, [&](Index i) { return double((x[i] - x0[i]).squaredNorm()); }) <= half * half;
+}
+
+// out: the pairs of `candidates` within h at the current positions, in candidate order. The
+// test is the grid query's, (x_i - x_j)^2 <= h^2 in Real.
+template <int D>
+void State<D>::keep_within_support(const NeighbourList& candidates, const Vec<D>* xj, NeighbourList& out) {
+  const Index n = candidates.rows();
+  const Real r2 = h * h;
+  m_kept.resize(candidates.total());
+  out.offsets.resize(size_t(n) + 1);
+  out.offsets[0] = 0;
+  const Vec<D>* x = fluid.x.data();
+  const Index* cand = candidates.indices.data();
+  Index* kept = m_kept.data();
+  parallel_for(n, [&](Index i) {
+    const Vec<D> xi = x[i];
+    const Index begin = candidates.offsets[i], end = candidates.offsets[i + 1];
+    Index pos = begin;
+    for (Index k = begin; k < end; ++k) {  // every candidate written, the fill advanced for a pair
+      const Index j = cand[k];
+      kept[pos] = j;
+      pos += Index((xi - xj[j]).squaredNorm() <= r2);
+    }
+    out.offsets[i + 1] = pos - begin;
+  });
+  for (Index i = 0; i < n; ++i) out.offsets[i + 1] += out.offsets[i];
+  out.indices.resize(size_t(out.offsets[n]));
+  Index* dst = out.indices.data();
+  parallel_for(n, [&](Index i) {
+    const Index begin = candidates.offsets[i];
+    std::copy(kept + begin, kept + begin + (out.offsets[i + 1] - out.offsets[i]), dst + out.offsets[i]);
+  });
+}
+
+template <int D>
 void State<D>::update_neighbours() {
-  m_fluid_grid.build(fluid.x.data(), fluid.size());
-  fluid.permute(m_fluid_grid.cell_order());
-  m_fluid_grid.adopt_cell_order(fluid.x.data());
-  m_fluid_grid.query(fluid.x.data(), fluid.size(), true, ff);
   m_boundary_grid.rebind(boundary.x.data());  // this State's boundary, also after a copy
-  m_boundary_grid.query(fluid.x.data(), fluid.size(), false, fb);
+  if (!moved_less_than_half_skin()) {
+    m_fluid_grid.build(fluid.x.data(), fluid.size());
+    fluid.permute(m_fluid_grid.cell_order());
+    m_fluid_grid.adopt_cell_order(fluid.x.data());
+    ++neighbour_builds;
+    if (skin <= 0) {
+      m_fluid_grid.query(fluid.x.data(), fluid.size(), true, ff);
+      m_boundary_grid.query(fluid.x.data(), fluid.size(), false, fb);
+      return;
+    }
+    m_fluid_grid.query(fluid.x.data(), fluid.size(), true, m_candidates_ff);
+    m_boundary_grid.query(fluid.x.data(), fluid.size(), false, m_candidates_fb);
+    m_x_built = fluid.x;
+  }
+  m_fluid_grid.rebind(fluid.x.data());
+  keep_within_support(m_candidates_ff, fluid.x.data(), ff);
+  keep_within_support(m_candidates_fb, boundary.x.data(), fb);
 }
 
 template struct FluidParticles<2>;

@@ -69,6 +69,16 @@ struct State {
   double t = 0;        // simulated time [s]
   long long step = 0;  // steps taken
 
+  // Neighbour-list skin [m] (scenario key neighbours.skin times h; set before init_boundary).
+  // 0: the lists are rebuilt from the grid at every update_neighbours. Above 0 (Verlet lists):
+  // a build finds the candidates within h + skin, and the updates after it keep the pairs of
+  // those that are within h, until some particle has moved skin / 2 from where the build saw
+  // it (then every pair within h was within h + skin at the build). The lists hold the same
+  // pairs either way (a test holds them against brute force); only their order in a row, and
+  // so the rounding of the sums, differs.
+  Real skin = 0;
+  long long neighbour_builds = 0;  // full builds (grid, cell order, candidates) so far
+
   State() : m_fluid_grid(1), m_boundary_grid(1) {}
   // Sets the grids for support radius h, indexes the boundary, and computes psi = rho0 V_b.
   // When boundary.volume is not filled in, V_b is Akinci's 1 / sum_k W_bk over boundary
@@ -77,12 +87,21 @@ struct State {
   // Reorders the fluid by cell and rebuilds ff and fb from the current positions.
   // Positions must be finite (the caller checks divergence first).
   void update_neighbours();
+  // The grids for queries at the current positions within h (probes): with a skin, their
+  // cells are those of the last build, which still hold every point within h + skin / 2, and
+  // their radius is h + skin (a caller weights by the kernel, zero beyond h).
   const GridSearch<D>& fluid_grid() const { return m_fluid_grid; }
   const GridSearch<D>& boundary_grid() const { return m_boundary_grid; }
 
  private:
   GridSearch<D> m_fluid_grid;
   GridSearch<D> m_boundary_grid;
+  // With a skin: the positions at the last build (slot order) and its candidate lists.
+  std::vector<Vec<D>> m_x_built;
+  NeighbourList m_candidates_ff, m_candidates_fb;
+  std::vector<Index> m_kept;  // filter scratch, parallel to a candidate list
+  bool moved_less_than_half_skin() const;
+  void keep_within_support(const NeighbourList& candidates, const Vec<D>* xj, NeighbourList& out);
 };
 
 }  // namespace sph
