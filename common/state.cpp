@@ -1,6 +1,8 @@
 #include "common/state.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "common/input_error.hpp"
 #include "common/parallel.hpp"
@@ -68,7 +70,12 @@ bool State<D>::moved_less_than_half_skin() const {
   const double half = 0.5 * double(skin) * (1.0 - 1e-4);
   const Vec<D>* x = fluid.x.data();
   const Vec<D>* x0 = m_x_built.data();
-  return parallel_max(n, [&](Index i) { return double((x[i] - x0[i]).squaredNorm()); }) <= half * half;
+  // A non-finite position counts as moved (the build then reports it).
+  const double moved = parallel_max(n, [&](Index i) {
+    const double d2 = double((x[i] - x0[i]).squaredNorm());
+    return std::isfinite(d2) ? d2 : std::numeric_limits<double>::infinity();
+  });
+  return moved <= half * half;
 }
 
 // out: the pairs of `candidates` within h at the current positions, in candidate order. The

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "benchmarks/driver.hpp"
@@ -131,4 +132,7 @@ TEST(VerletLists, ATeleportedParticleForcesABuild) {
   s.update_neighbours();
   EXPECT_EQ(s.neighbour_builds, before + 1);
   expect_lists_exact(s, 0);
+  // A non-finite position is never kept in the lists: the build refuses it.
+  s.fluid.x[1][1] = std::numeric_limits<Real>::quiet_NaN();
+  EXPECT_THROW(s.update_neighbours(), std::exception);
 }
