@@ -235,6 +235,26 @@ Json windows(const std::vector<StepRow>& rows, double t_end, int samples) {
 // The flattened per-body forces of one row as a list of vectors [[fx, fy(, fz)], ...].
 // The summary's tail: the last fifth of the run (the validation's averaging window).
 constexpr double tail_fraction = 0.2;
+// The tail's standard errors: batch means over this many equal-time batches of the tail. They
+// hold while a batch (a fiftieth of the run: 40 ms of a 2 s tank) outlasts the signal's
+// correlation time: the incompressible solvers' floor pressure decorrelates within 5-28 steps,
+// 3-17 ms, on the bundled tanks at 20 and 40 rows (integrated autocorrelation of the series).
+constexpr int tail_batches = 10;
+
+// Standard error of a dt-weighted mean from its batches' means (each batch's time weight w):
+// sqrt(sum w (m - M)^2 / ((B - 1) sum w) / B) over the B batches that hold a step; 0 below two.
+double batch_standard_error(const std::vector<double>& sum, const std::vector<double>& weight) {
+  double tw = 0, tm = 0;
+  int b = 0;
+  for (size_t k = 0; k < sum.size(); ++k)
+    if (weight[k] > 0) tw += weight[k], tm += sum[k], ++b;
+  if (b < 2) return 0.0;
+  const double mean = tm / tw;
+  double var = 0;
+  for (size_t k = 0; k < sum.size(); ++k)
+    if (weight[k] > 0) var += weight[k] * (sum[k] / weight[k] - mean) * (sum[k] / weight[k] - mean);
+  return std::sqrt(var / ((b - 1) * tw) / b);
+}
 
 Json body_vectors(const std::vector<double>& f, int dim) {
   Json out = Json::array();
@@ -595,6 +615,10 @@ Json run_dim(const RunSpec& spec) {
     std::vector<double> probe_min(probes.size(), inf), probe_max(probes.size(), -inf);
     size_t nt = 0;
     double tw = 0, ke = 0, ke_before = 0, tw_before = 0, v_last = 0;
+    // Per batch of the tail: the time weight and the dt-weighted sums of each probe and force component.
+    std::vector<double> batch_w(tail_batches, 0.0);
+    std::vector<std::vector<double>> batch_probe(probes.size(), std::vector<double>(tail_batches, 0.0));
+    std::vector<std::vector<double>> batch_force(mean.size(), std::vector<double>(tail_batches, 0.0));
     for (auto& r : rec.rows) {
       if (!r.measured) continue;
       v_last = r.m.v_max;
@@ -603,6 +627,11 @@ Json run_dim(const RunSpec& spec) {
       ++nt;
       tw += r.dt;
       ke += r.dt * r.m.kinetic_energy;
+      const int batch = std::clamp(int((r.t_start - t_from) / (s.t - t_from) * tail_batches), 0, tail_batches - 1);
+      batch_w[size_t(batch)] += r.dt;
+      for (size_t k = 0; k < mean.size(); ++k) batch_force[k][size_t(batch)] += r.dt * r.wall_force[k];
+      for (size_t k = 0; k < probes.size() && k < r.m.probe_pressure.size(); ++k)
+        batch_probe[k][size_t(batch)] += r.dt * r.m.probe_pressure[k];
       for (size_t k = 0; k < mean.size(); ++k) {
         tail_force[k] += r.dt * r.wall_force[k];
         force_min[k] = std::min(force_min[k], r.wall_force[k]);
@@ -618,15 +647,21 @@ Json run_dim(const RunSpec& spec) {
     for (auto& v : tail_probe) v = tw > 0 ? v / tw : 0.0;
     for (auto* a : {&force_min, &force_max, &probe_min, &probe_max})
       for (auto& v : *a) v = std::isfinite(v) ? v : 0.0;  // no step in the tail
+    std::vector<double> probe_sem(probes.size()), force_sem(mean.size());
+    for (size_t k = 0; k < probes.size(); ++k) probe_sem[k] = batch_standard_error(batch_probe[k], batch_w);
+    for (size_t k = 0; k < mean.size(); ++k) force_sem[k] = batch_standard_error(batch_force[k], batch_w);
     result["summary"]["tail"] = {{"fraction", tail_fraction},
                                  {"t_from", t_from},
                                  {"measured_steps", nt},
                                  {"probe_pressure_mean", tail_probe},
                                  {"probe_pressure_min", probe_min},
                                  {"probe_pressure_max", probe_max},
+                                 {"probe_pressure_sem", probe_sem},
+                                 {"batches", tail_batches},
                                  {"wall_force_mean", body_vectors(tail_force, D)},
                                  {"wall_force_min", body_vectors(force_min, D)},
                                  {"wall_force_max", body_vectors(force_max, D)},
+                                 {"wall_force_sem", body_vectors(force_sem, D)},
                                  {"kinetic_energy_mean", tw > 0 ? ke / tw : 0.0},
                                  {"kinetic_energy_mean_before", tw_before > 0 ? ke_before / tw_before : 0.0},
                                  {"v_max_last", v_last}};

@@ -370,6 +370,43 @@ class TestScript(test_cli.SphbenchTestCase):
         self.assertGreater(x[-1], 3 * x[0])
 
 
+    def test_tail_standard_errors_are_the_batch_means_of_every_step(self):
+        """summary.tail's probe_pressure_sem and wall_force_sem: the batch-means standard error of the
+        tail's time average, recomputed here from the series of a run short enough that they hold
+        every step (stride 1)."""
+        tank = os.path.join(self.tmp, "tank_sem.json")
+        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", "iisph",
+                                  "--set", "spacing=0.05", "--set", "time.end=0.5", "--threads", "1", "--quiet",
+                                  "--out", tank], self.tmp)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        with open(tank, encoding="utf-8") as f:
+            result = json.load(f)
+        s, tail = result["series"], result["summary"]["tail"]
+        self.assertEqual(s["stride"], 1)
+        B, t_from, t_end = tail["batches"], tail["t_from"], result["summary"]["sim_time"]
+
+        def sem(values):
+            w, m = [0.0] * B, [0.0] * B
+            for t, dt, v in zip(s["t"], s["dt"], values):
+                if t < t_from:
+                    continue
+                b = min(B - 1, max(0, int((t - t_from) / (t_end - t_from) * B)))
+                w[b] += dt
+                m[b] += dt * v
+            used = [k for k in range(B) if w[k] > 0]
+            mean = sum(m[k] for k in used) / sum(w[k] for k in used)
+            var = sum(w[k] * (m[k] / w[k] - mean) ** 2 for k in used) / ((len(used) - 1) * sum(w[k] for k in used))
+            return math.sqrt(var / len(used))
+
+        self.assertGreaterEqual(len([t for t in s["t"] if t >= t_from]), 2 * B)
+        for j in range(len(tail["probe_pressure_sem"])):
+            expected = sem([p[j] for p in s["probe_pressure"]])
+            self.assertGreater(expected, 0.0)
+            self.assertAlmostEqual(tail["probe_pressure_sem"][j], expected, delta=1e-9 * expected)
+        for d in range(2):
+            expected = sem([f[0][d] for f in s["wall_force"]])
+            self.assertAlmostEqual(tail["wall_force_sem"][0][d], expected, delta=1e-9 * abs(expected) + 1e-12)
+
     def test_a_digest_reads_like_its_result(self):
         """A digest (scripts/digest_results.py: the series removed) is judged from summary.tail: the
         same means, wall force, kinetic-energy ratio and end speed as the whole result."""
