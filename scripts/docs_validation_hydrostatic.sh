@@ -16,9 +16,10 @@ out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 /usr/bin/python3 scripts/report.py "$src" --out "$out" > /dev/null
 cp "$out/validation_hydrostatic.png" docs/validation_hydrostatic.png
-/usr/bin/python3 - "$src" "$out/validation.md" docs/validation_hydrostatic.md <<'EOF'
+ens=results/validation/hydrostatic_ensemble
+/usr/bin/python3 - "$src" "$out/validation.md" docs/validation_hydrostatic.md "$ens" <<'EOF'
 import glob, json, os, sys
-src, body, dst = sys.argv[1:]
+src, body, dst, ens = sys.argv[1:]
 ctx = []
 for f in sorted(glob.glob(os.path.join(src, "*.json"))):
     if os.path.basename(f) == "matrix.json":
@@ -38,7 +39,22 @@ head = ["# The tank at rest: every solver, both wall options, 20 and 40 rows", "
         f"- **Machine:** {'; '.join(cpus)}",
         f"- **Runs:** {starts[0] if starts else '?'} to {starts[-1] if starts else '?'} (the results' start times)",
         "", "![probe pressure against rho0 g (H - y)](validation_hydrostatic.png)", ""]
+tail = ""
+if os.path.isfile(os.path.join(ens, "matrix.json")):
+    # The spread between runs (scenarios/matrices/validation_hydrostatic_ensemble.json).
+    sys.path.insert(0, "scripts")
+    from sphbench_report.load import load_folders
+    from sphbench_report.validation import build_validation, ensemble_markdown
+    cells = load_folders([ens])[0].cells
+    ectx = [c.result["context"] for c in cells if c.result]
+    ecommits = sorted({c.get("git_commit", "?")[:7] for c in ectx})
+    estarts = sorted(c.get("start_time", "") for c in ectx if c.get("start_time"))
+    section = ensemble_markdown(build_validation(cells))
+    if section:
+        tail = ("\n" + section.replace("## The spread between runs\n\n", "## The spread between runs\n\n"
+                f"From `{ens}/` ({len(ectx)} results of `scenarios/matrices/validation_hydrostatic_ensemble.json`, "
+                f"commit {', '.join(ecommits)}, run {estarts[0] if estarts else '?'} to {estarts[-1] if estarts else '?'}). ", 1))
 with open(dst, "w", encoding="utf-8") as h:
-    h.write("\n".join(head) + "\n" + text)
+    h.write("\n".join(head) + "\n" + text + tail)
 EOF
 echo "docs_validation_hydrostatic: wrote docs/validation_hydrostatic.md and docs/validation_hydrostatic.png"

@@ -78,6 +78,48 @@ def _pct(v, digits=2):
     return "–" if v is None else f"{100 * v:+.{digits}f}%"
 
 
+def _bottom_sem(row):
+    """The largest within-run standard error (summary.tail.probe_pressure_sem) of the lowest probes'
+    tail means, over rho0 g (H - y) there; None for results from before the field."""
+    c = row["comparison"]
+    sem = ((row["cell"].result.get("summary") or {}).get("tail") or {}).get("probe_pressure_sem")
+    if not sem:
+        return None
+    low = [j for j, q in enumerate(c["probes"]) if abs(q["y"] - c["bottom"]["y"]) <= 1e-9 and q["p_analytic"] > 0]
+    return max(sem[j] / c["probes"][j]["p_analytic"] for j in low) if low else None
+
+
+def ensemble_markdown(v):
+    """The spread between runs that differ only in their seed (repeats of one configuration): per
+    scenario, solver variant, walls and rows, the floor error of each run, their mean and range, and
+    the largest within-run standard error of a run's tail mean. Empty when no configuration repeats."""
+    groups = {}
+    for r in v["hydrostatic"]:
+        key = (r["cell"].scenario, r["label"], r["walls"] or "", round(r["resolution"]))
+        groups.setdefault(key, []).append(r)
+    groups = {k: g for k, g in groups.items() if len(g) >= 2}
+    if not groups:
+        return ""
+    jitters = sorted({g[0]["cell"].result["run"].get("jitter") for g in groups.values()} - {None})
+    lines = ["## The spread between runs", "",
+             "Runs of one configuration that differ only in the seed of a jitter of "
+             + ", ".join(f"{100 * j:g}%" for j in jitters) + " of dx (the matrix's repeats): the floor error (the "
+             "lowest probe against ρ0 g (H − y), mean over the last fifth) of each run, their mean and "
+             "range, and the largest standard error of one run's mean (batch means over its last fifth, "
+             "`summary.tail.probe_pressure_sem`, over ρ0 g (H − y)). A range far above that standard error "
+             "is the spread between the arrangements the runs settle into, not the noise of a time average: "
+             "one run's floor verdict is one draw from it.", "",
+             "| scenario | solver | walls | rows (H/dx) | runs | floor error of each run | mean | range (max − min) | largest within-run s.e. |",
+             "|---|---|---|---:|---:|---|---:|---:|---:|"]
+    for (scenario, label, walls, rows), g in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[1][0]["cell"].order)):
+        errs = sorted(r["comparison"]["bottom"]["rel_error"] for r in g)
+        sems = [s for s in (_bottom_sem(r) for r in g) if s is not None]
+        lines.append(f"| {scenario} | {md_escape(label)} | {walls or '–'} | {rows} | {len(g)} | "
+                     f"{', '.join(_pct(e) for e in errs)} | {_pct(sum(errs) / len(errs))} | "
+                     f"{_pct(errs[-1] - errs[0]).lstrip('+')} | {_pct(max(sems)).lstrip('+') if sems else '–'} |")
+    return "\n".join(lines) + "\n"
+
+
 def _rms_pct(v):
     return "–" if v is None else f"{100 * v:.2f}%"
 
