@@ -27,6 +27,7 @@ SOURCES = (
     ("st_wave3", "results/studies/stability_wave3", "stability.json at the new step rule, partial"),
     ("st_full", "results/studies/stability", "stability.json (the step rule before wave 3)"),
     ("hydro", "results/validation/hydrostatic", "validation_hydrostatic.json: the tank at rest"),
+    ("hydro_ens", "results/validation/hydrostatic_ensemble", "validation_hydrostatic_ensemble.json: the 2D tank, four seeds each"),
     ("impact", "results/validation/impact", "validation_impact.json: the wall-pressure validation"),
     ("front", "results/validation/front", "validation.json: the dam-break front (Martin & Moyce 1952)"),
     ("impact_ns", "results/validation/impact_no_slip", "validation_impact.json with no-slip walls (3a7890d's default)"),
