@@ -22,7 +22,8 @@ SOURCES = (
     ("paper_max", "results/paper_stop_max", "the paper's scene at SPH_Taichi's stop rule (stop_rule max)"),
     ("solvers", "results/solvers", "solvers.json: every solver at its defaults"),
     ("wp_quick", "results/studies/work_precision_quick", "work_precision_quick.json"),
-    ("wp_full", "results/studies/work_precision", "work_precision.json (the step rule before wave 3)"),
+    ("wp_full", "results/studies/work_precision", "work_precision.json"),
+    ("wp_old", "results/studies/work_precision_old_rule", "work_precision.json before wave 3's step rule and tolerances"),
     ("st_quick", "results/studies/stability_quick", "stability_quick.json"),
     ("st_wave3", "results/studies/stability_wave3", "stability.json at the new step rule, partial"),
     ("st_full", "results/studies/stability", "stability.json (the step rule before wave 3)"),
@@ -483,7 +484,8 @@ def gate_section(p):
 def wp_section(p):
     md = p.md
     md += ["## Work-precision", ""]
-    for key, what in (("wp_quick", "work_precision_quick"), ("wp_full", "work_precision")):
+    for key, what in (("wp_quick", "work_precision_quick"), ("wp_full", "work_precision"),
+                      ("wp_old", "work_precision_old_rule")):
         if not p.has(key):
             md += [f"`{what}`: not committed.", ""]
             continue
@@ -494,7 +496,7 @@ def wp_section(p):
                f"[{what}.csv]({FIG}/{what}.csv).", ""]
         p.figure(f"{what}.png", lambda path, s=scenes: work_precision.plot_work_precision(s, path))
         p.csv(f"{what}.csv", work_precision.work_precision_csv(scenes))
-        for sc in scenes:
+        for sc in ([] if key == "wp_old" else scenes):  # the old rule's fronts: its CSV and docs/studies.md
             front = work_precision.pareto(sc, "evaluations")
             if front:
                 md.append(f"- {md_escape(sc['label'])}, best mean compression for its pressure evaluations (cheapest "
