@@ -49,11 +49,11 @@ if os.path.isfile(os.path.join(ens, "matrix.json")):
     ectx = [c.result["context"] for c in cells if c.result]
     ecommits = sorted({c.get("git_commit", "?")[:7] for c in ectx})
     estarts = sorted(c.get("start_time", "") for c in ectx if c.get("start_time"))
-    section = ensemble_markdown(build_validation(cells))
+    source = (f"From `{ens}/` ({len(ectx)} results of `scenarios/matrices/validation_hydrostatic_ensemble.json`, "
+              f"commit {', '.join(ecommits)}, run {estarts[0] if estarts else '?'} to {estarts[-1] if estarts else '?'}).")
+    section = ensemble_markdown(build_validation(cells), source)
     if section:
-        tail = ("\n" + section.replace("## The spread between runs\n\n", "## The spread between runs\n\n"
-                f"From `{ens}/` ({len(ectx)} results of `scenarios/matrices/validation_hydrostatic_ensemble.json`, "
-                f"commit {', '.join(ecommits)}, run {estarts[0] if estarts else '?'} to {estarts[-1] if estarts else '?'}). ", 1))
+        tail = "\n" + section
 with open(dst, "w", encoding="utf-8") as h:
     h.write("\n".join(head) + "\n" + text + tail)
 EOF

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "common/neighbour_search.hpp"
+#include "tests/test_helpers.hpp"
 
 namespace sph {
 namespace {
@@ -22,16 +23,7 @@ namespace {
 template <int D>
 using Points = std::vector<Vec<D>>;
 
-// Rows of a list, each sorted (row order within the grid is its own; only the sets must agree).
-std::vector<std::vector<Index>> sorted_rows(const NeighbourList& l) {
-  std::vector<std::vector<Index>> rows;
-  for (Index i = 0; i < l.rows(); ++i) {
-    auto r = l.row(i);
-    rows.emplace_back(r.begin(), r.end());
-    std::sort(rows.back().begin(), rows.back().end());
-  }
-  return rows;
-}
+using test_util::sorted_rows;
 
 // Checks the structural invariants of a compressed-row list.
 void check_well_formed(const NeighbourList& l, Index nq, Index n) {

@@ -9,6 +9,7 @@
 #include "common/sph_passes.hpp"
 #include "solvers/pcisph_base.hpp"
 #include "solvers/registry.hpp"
+#include "tests/test_helpers.hpp"
 
 using namespace sph;
 
@@ -33,13 +34,6 @@ Json base_2d() {
   })");
 }
 
-template <int D>
-std::unique_ptr<Solver<D>> make(const std::string& name, const Scenario& sc, const State<D>& s) {
-  RunSpec spec = prepare_run(sc, name, 1);
-  const SolverInfo* info = builtin_registry().find(name);
-  if constexpr (D == 2) return info->make2(spec.parameters, s, sc);
-  else return info->make3(spec.parameters, s, sc);
-}
 
 
 class EverySolver : public ::testing::TestWithParam<std::string> {};
@@ -94,7 +88,7 @@ TEST_P(EverySolver, LoneParticleFallsBallistically) {
   const Scenario sc = scenario_from(j);
   State<2> s = build_state<2>(sc);
   ASSERT_EQ(s.fluid.size(), 1);
-  auto solver = make<2>(GetParam(), sc, s);
+  auto solver = test_util::make_solver<2>(GetParam(), sc, s);
   const TimeStepRule rule = time_rule(sc);
   const Vec<2> x0 = s.fluid.x[0];
   const int steps = 200;
@@ -133,7 +127,7 @@ TEST_P(EverySolver, MomentumConservedWithoutGravityAndWalls) {
     return std::make_pair(P, scale);
   };
   auto [P0, scale] = momentum();
-  auto solver = make<2>(GetParam(), sc, s);
+  auto solver = test_util::make_solver<2>(GetParam(), sc, s);
   const TimeStepRule rule = time_rule(sc);
   double pmax = 0;
   for (int k = 0; k < 100; ++k) {
@@ -196,8 +190,8 @@ TEST(PcisphSplash, DensityTermReproducesClassicBitForBit) {
   j["solver"] = {{"pcisph_splash", {{"error_term", "density"}}}, {"pcisph", Json::object()}};
   const Scenario sc = scenario_from(j);
   State<2> a = build_state<2>(sc), b = build_state<2>(sc);
-  auto classic = make<2>("pcisph", sc, a);
-  auto splash = make<2>("pcisph_splash", sc, b);
+  auto classic = test_util::make_solver<2>("pcisph", sc, a);
+  auto splash = test_util::make_solver<2>("pcisph_splash", sc, b);
   const TimeStepRule rule = time_rule(sc);
   for (int k = 0; k < 150; ++k) {
     const StepResult ra = classic->step(a, rule, nullptr);
@@ -365,8 +359,8 @@ TEST(Iisph, JacobiConvergesToATightTolerance) {
   j["solver"] = {{"iisph", {{"max_density_error", 1e-5}, {"max_iterations", 2000}}}};
   const Scenario tight = scenario_from(j);
   State<2> a = build_state<2>(loose), b = build_state<2>(tight);
-  auto sa = make<2>("iisph", loose, a);
-  auto sb = make<2>("iisph", tight, b);
+  auto sa = test_util::make_solver<2>("iisph", loose, a);
+  auto sb = test_util::make_solver<2>("iisph", tight, b);
   const TimeStepRule rule = time_rule(loose);
   int more = 0;
   for (int k = 0; k < 20; ++k) {

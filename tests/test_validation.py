@@ -335,6 +335,15 @@ class TestScript(test_cli.SphbenchTestCase):
         self.assertEqual(self.script(os.path.join(self.tmp, "missing.json")).returncode, 2)
         self.assertEqual(self.script("--data", os.path.join(self.tmp, "missing.csv"), front).returncode, 2)
 
+    def small_tank(self, name, solver, t_end):
+        """Runs hydrostatic_2d at spacing 0.05 to t_end on one thread into self.tmp/name; its path."""
+        path = os.path.join(self.tmp, name)
+        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", solver,
+                                  "--set", "spacing=0.05", "--set", f"time.end={t_end}", "--threads", "1", "--quiet",
+                                  "--out", path], self.tmp)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        return path
+
     def test_real_runs(self):
         """The program's results for both kinds, read by the script, and valid against the schema."""
         schema = test_cli.load_schema("result")
@@ -342,11 +351,7 @@ class TestScript(test_cli.SphbenchTestCase):
         proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "dam_break_mm_2d.json"), "--solver", "pcisph",
                                   "--set", "particles=200", "--threads", "1", "--quiet", "--out", mm], self.tmp)
         self.assertEqual(proc.returncode, 0, proc.stderr)
-        tank = os.path.join(self.tmp, "tank.json")
-        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", "pcisph",
-                                  "--set", "spacing=0.05", "--set", "time.end=0.3", "--threads", "1", "--quiet",
-                                  "--out", tank], self.tmp)
-        self.assertEqual(proc.returncode, 0, proc.stderr)
+        tank = self.small_tank("tank.json", "pcisph", 0.3)
         for path in (mm, tank):
             with open(path, encoding="utf-8") as f:
                 result = json.load(f)
@@ -374,11 +379,7 @@ class TestScript(test_cli.SphbenchTestCase):
         """summary.tail's probe_pressure_sem and wall_force_sem: the batch-means standard error of the
         tail's time average, recomputed here from the series of a run short enough that they hold
         every step (stride 1)."""
-        tank = os.path.join(self.tmp, "tank_sem.json")
-        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", "iisph",
-                                  "--set", "spacing=0.05", "--set", "time.end=0.5", "--threads", "1", "--quiet",
-                                  "--out", tank], self.tmp)
-        self.assertEqual(proc.returncode, 0, proc.stderr)
+        tank = self.small_tank("tank_sem.json", "iisph", 0.5)
         with open(tank, encoding="utf-8") as f:
             result = json.load(f)
         s, tail = result["series"], result["summary"]["tail"]
@@ -410,11 +411,7 @@ class TestScript(test_cli.SphbenchTestCase):
     def test_a_digest_reads_like_its_result(self):
         """A digest (scripts/digest_results.py: the series removed) is judged from summary.tail: the
         same means, wall force, kinetic-energy ratio and end speed as the whole result."""
-        tank = os.path.join(self.tmp, "tank_digest.json")
-        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", "pcisph",
-                                  "--set", "spacing=0.05", "--set", "time.end=0.3", "--threads", "1", "--quiet",
-                                  "--out", tank], self.tmp)
-        self.assertEqual(proc.returncode, 0, proc.stderr)
+        tank = self.small_tank("tank_digest.json", "pcisph", 0.3)
         with open(tank, encoding="utf-8") as f:
             whole = json.load(f)
         digest = dict(whole)

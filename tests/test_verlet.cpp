@@ -16,6 +16,7 @@
 #include "common/metrics.hpp"
 #include "common/setup.hpp"
 #include "solvers/registry.hpp"
+#include "tests/test_helpers.hpp"
 
 using namespace sph;
 
@@ -38,23 +39,6 @@ Scenario dam_break(int dimension, double skin) {
   return parse_scenario(j, "inline.json");
 }
 
-template <int D>
-std::unique_ptr<Solver<D>> make(const std::string& name, const Scenario& sc, const State<D>& s) {
-  RunSpec spec = prepare_run(sc, name, 1);
-  const SolverInfo* info = builtin_registry().find(name);
-  if constexpr (D == 2) return info->make2(spec.parameters, s, sc);
-  else return info->make3(spec.parameters, s, sc);
-}
-
-std::vector<std::vector<Index>> sorted_rows(const NeighbourList& l) {
-  std::vector<std::vector<Index>> rows;
-  for (Index i = 0; i < l.rows(); ++i) {
-    auto r = l.row(i);
-    rows.emplace_back(r.begin(), r.end());
-    std::sort(rows.back().begin(), rows.back().end());
-  }
-  return rows;
-}
 
 // The state's lists against brute force at its current positions: equal as sets.
 template <int D>
@@ -65,8 +49,8 @@ void expect_lists_exact(const State<D>& s, int step) {
   ff.query(s.fluid.x.data(), s.fluid.size(), true, ff_ref);
   fb.build(s.boundary.x.data(), s.boundary.size());
   fb.query(s.fluid.x.data(), s.fluid.size(), false, fb_ref);
-  ASSERT_EQ(sorted_rows(s.ff), sorted_rows(ff_ref)) << "fluid pairs at step " << step;
-  ASSERT_EQ(sorted_rows(s.fb), sorted_rows(fb_ref)) << "boundary pairs at step " << step;
+  ASSERT_EQ(test_util::sorted_rows(s.ff), test_util::sorted_rows(ff_ref)) << "fluid pairs at step " << step;
+  ASSERT_EQ(test_util::sorted_rows(s.fb), test_util::sorted_rows(fb_ref)) << "boundary pairs at step " << step;
 }
 
 template <int D>
@@ -74,8 +58,8 @@ void run_and_check(const std::string& solver, int steps, bool compare_flow) {
   const Scenario sc = dam_break(D, 0.2), plain = dam_break(D, 0.0);
   State<D> s = build_state<D>(sc), r = build_state<D>(plain);
   ASSERT_GT(s.skin, Real(0));
-  auto a = make<D>(solver, sc, s);
-  auto b = make<D>(solver, plain, r);
+  auto a = test_util::make_solver<D>(solver, sc, s);
+  auto b = test_util::make_solver<D>(solver, plain, r);
   const TimeStepRule rule = time_rule(sc);
   const long long builds0 = s.neighbour_builds;
   for (int k = 0; k < steps; ++k) {

@@ -89,10 +89,11 @@ def _bottom_sem(row):
     return max(sem[j] / c["probes"][j]["p_analytic"] for j in low) if low else None
 
 
-def ensemble_markdown(v):
+def ensemble_markdown(v, source=""):
     """The spread between runs that differ only in their seed (repeats of one configuration): per
     scenario, solver variant, walls and rows, the floor error of each run, their mean and range, and
-    the largest within-run standard error of a run's tail mean. Empty when no configuration repeats."""
+    the largest within-run standard error of a run's tail mean, after `source` (a sentence naming the
+    results). Empty when no configuration repeats."""
     groups = {}
     for r in v["hydrostatic"]:
         key = (r["cell"].scenario, r["label"], r["walls"] or "", round(r["resolution"]))
@@ -102,7 +103,7 @@ def ensemble_markdown(v):
         return ""
     jitters = sorted({g[0]["cell"].result["run"].get("jitter") for g in groups.values()} - {None})
     lines = ["## The spread between runs", "",
-             "Runs of one configuration that differ only in the seed of a jitter of "
+             (source + " " if source else "") + "Runs of one configuration that differ only in the seed of a jitter of "
              + ", ".join(f"{100 * j:g}%" for j in jitters) + " of dx (the matrix's repeats): the floor error (the "
              "lowest probe against ρ0 g (H − y), mean over the last fifth) of each run, their mean and "
              "range, and the largest standard error of one run's mean (batch means over its last fifth, "
