@@ -303,6 +303,8 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
     s.viscosity = p->number_or("viscosity", s.viscosity, 0.0, inf);
     const std::string def = "cubic_spline";
     s.kernel = parse_kernel_type(p->enumeration("kernel", {"cubic_spline", "wendland_c2"}, &def));
+    const std::string def_gradient = s.pressure_gradient;
+    s.pressure_gradient = p->enumeration("pressure_gradient", {"standard", "corrected"}, &def_gradient);
   }
   if (s.gravity.empty()) {
     s.gravity.assign(size_t(D), 0.0);

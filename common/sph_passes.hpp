@@ -7,6 +7,8 @@
 // References: [Mon05] Monaghan 2005 (SPH, artificial viscosity);
 //             [AIAT12] Akinci et al. 2012 (boundary handling);
 //             [BT07] Becker & Teschner 2007.
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <cmath>
 #include <vector>
 
@@ -48,6 +50,9 @@ struct StepGradients {
   std::vector<Real> ff;          // dW/dr / r of each fluid pair at x, parallel to State::ff.indices
   std::vector<Vec<D>> boundary;  // sum_b psi_b gradW_ib at x, per fluid particle
   std::vector<Real> fb;          // dW/dr / r of each fluid-boundary pair at x, parallel to State::fb.indices
+  // physics.pressure_gradient = corrected: the correction matrix L_i per fluid particle
+  // (correction_matrices); empty under the standard gradient.
+  std::vector<Eigen::Matrix<Real, D, D>> L;
 
   // Whether these are sized for s's current lists (a list rebuild without a new density pass
   // leaves them stale; this catches it whenever the pair count changed).
@@ -110,6 +115,40 @@ inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Re
       if constexpr (with_div) div[i] = s.mass * fluid_div + bnd_div;
       if constexpr (with_grad) g_b[i] = bnd_grad;
     });
+  });
+}
+
+// The kernel gradient correction of Bonet & Lok 1999 (Comput. Methods Appl. Mech. Engrg. 180,
+// eq. 27; Randles & Libersky 1996): L_i = A_i^-1 with
+//   A_i = sum_j V_j gradW_ij (x_j - x_i)^T + sum_b V_b gradW_ib (x_b - x_i)^T
+//       = -sum_j V_j (dW/dr / r) x_ij x_ij^T - sum_b V_b (dW/dr / r) x_ib x_ib^T,  V_j = m / rho_j,
+// so that sum_j V_j (f_j - f_i) L_i gradW_ij is the exact gradient of a linear field f on any
+// arrangement (A_i is I on a complete lattice to the kernel's discretisation error: 1.013 for
+// the 2D cubic spline at h = 2 dx). The pressure passes apply (L_i + L_j) / 2 to a fluid pair's
+// gradient (pressure_force_pass) and L_i to a wall pair's.
+// Where the support is incomplete (the free surface, a splash) A_i is singular or nearly so:
+// there L_i = I, decided by A_i's smallest eigenvalue against 0.5, the completeness threshold
+// of the probes (metrics.hpp, DualSPHysics' kclimit), not tuned.
+// From the step's gradients and the start-of-step density; one pass.
+template <int D>
+inline void correction_matrices(const State<D>& s, StepGradients<D>& grad) {
+  using Mat = Eigen::Matrix<Real, D, D>;
+  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
+  grad.L.resize(size_t(s.fluid.size()));
+  const Vec<D>* x = s.fluid.x.data();
+  const Vec<D>* xb = s.boundary.x.data();
+  const Real* rho = s.fluid.rho.data();
+  const Real* vol = s.boundary.volume.data();
+  const Real* g = grad.ff.data();
+  const Real* gfb = grad.fb.data();
+  Mat* L = grad.L.data();
+  parallel_for(s.fluid.size(), [&](Index i) {
+    Mat A = Mat::Zero();
+    for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { A.noalias() -= (s.mass / rho[j] * g[k]) * (xij * xij.transpose()); });
+    for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { A.noalias() -= (vol[b] * gfb[k]) * (xib * xib.transpose()); });
+    Eigen::SelfAdjointEigenSolver<Mat> eig;
+    eig.computeDirect(A, Eigen::EigenvaluesOnly);
+    L[i] = eig.eigenvalues().minCoeff() >= Real(0.5) ? Mat(A.inverse()) : Mat(Mat::Identity());
   });
 }
 
@@ -183,46 +222,82 @@ inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, cons
 
 // The same with the walls' pressure given: pr_wall[b] = p_b / rho_b^2 per boundary particle
 // (common/walls.hpp, boundary.pressure = extrapolate) in the pair term psi_b (pr_i + pr_b)
-// gradW_ib; nullptr: the mirror, pr_b = pr_i.
-template <int D, class Then>
-inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall, Vec<D>* a,
-                           Then&& then) {
-  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
+// gradW_ib; nullptr: the mirror, pr_b = pr_i. Under the corrected gradient (grad.L filled) a
+// fluid pair's gradient carries the pair's mean (L_i + L_j) / 2, so that the pair's forces stay
+// equal and opposite (momentum conserved), and the walls' terms L_i (their reaction in
+// wall_force carries the same); the standard gradient's instantiation is the pass without it
+// (a separate instantiation keeps its arithmetic, and so its rounding, as it was).
+template <bool Corrected, int D, class Then>
+inline void pressure_force_pass(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall,
+                                Vec<D>* a, Then&& then) {
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* xb = s.boundary.x.data();
   const Real* psi = s.boundary.psi.data();
   const Real* g = grad.ff.data();
   const Real* gfb = grad.fb.data();
   const Vec<D>* g_b = grad.boundary.data();
+  const auto* L = grad.L.data();
   parallel_for(s.fluid.size(), [&](Index i) {
     const Real pi = pr[i];
     Vec<D> fluid = Vec<D>::Zero();
-    for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { fluid += ((pi + pr[j]) * g[k]) * xij; });
+    if constexpr (Corrected)  // the pair's mean correction: equal and opposite pair forces
+      for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) {
+        fluid += ((pi + pr[j]) * g[k] * Real(0.5)) * ((L[i] + L[j]) * xij);
+      });
+    else
+      for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { fluid += ((pi + pr[j]) * g[k]) * xij; });
     if (pr_wall) {
       Vec<D> wall = Vec<D>::Zero();
       for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { wall += (psi[b] * pr_wall[b] * gfb[k]) * xib; });
-      a[i] = -s.mass * fluid - pi * g_b[i] - wall;
+      if constexpr (Corrected)
+        a[i] = -s.mass * fluid - L[i] * (pi * g_b[i] + wall);
+      else
+        a[i] = -s.mass * fluid - pi * g_b[i] - wall;
     } else {
-      a[i] = -s.mass * fluid - (Real(2) * pi) * g_b[i];
+      if constexpr (Corrected)
+        a[i] = -s.mass * fluid - L[i] * ((Real(2) * pi) * g_b[i]);
+      else
+        a[i] = -s.mass * fluid - (Real(2) * pi) * g_b[i];
     }
     then(i);
   });
 }
 
-// The walls' share of the pressure acceleration alone, -sum_b psi_b pr_b gradW_ib, added to a
-// (DFSPH's hydrostatic wall term, which its increments do not carry).
-template <int D>
-inline void add_wall_pressure_acceleration(const State<D>& s, const StepGradients<D>& grad, const Real* pr_wall, Vec<D>* a) {
+template <int D, class Then>
+inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall, Vec<D>* a,
+                           Then&& then) {
   SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
+  if (grad.L.empty())
+    pressure_force_pass<false>(s, grad, pr, pr_wall, a, then);
+  else
+    pressure_force_pass<true>(s, grad, pr, pr_wall, a, then);
+}
+
+// The walls' share of the pressure acceleration alone, -sum_b psi_b pr_b gradW_ib, added to a
+// (DFSPH's hydrostatic wall term, which its increments do not carry); times L_i under the
+// corrected gradient.
+template <bool Corrected, int D>
+inline void add_wall_pressure_pass(const State<D>& s, const StepGradients<D>& grad, const Real* pr_wall, Vec<D>* a) {
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* xb = s.boundary.x.data();
   const Real* psi = s.boundary.psi.data();
   const Real* gfb = grad.fb.data();
+  const auto* L = grad.L.data();
   parallel_for(s.fluid.size(), [&](Index i) {
     Vec<D> wall = Vec<D>::Zero();
     for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { wall += (psi[b] * pr_wall[b] * gfb[k]) * xib; });
+    if constexpr (Corrected) wall = L[i] * wall;
     a[i] -= wall;
   });
+}
+
+template <int D>
+inline void add_wall_pressure_acceleration(const State<D>& s, const StepGradients<D>& grad, const Real* pr_wall, Vec<D>* a) {
+  SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
+  if (grad.L.empty())
+    add_wall_pressure_pass<false>(s, grad, pr_wall, a);
+  else
+    add_wall_pressure_pass<true>(s, grad, pr_wall, a);
 }
 
 // The density rate of a velocity field u at fluid particle i over the step's lists and

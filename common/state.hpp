@@ -53,6 +53,7 @@ struct State {
   Vec<D> gravity = Vec<D>::Zero();
   WallPressureMode wall_pressure = WallPressureMode::extrapolate;
   bool no_slip = false;    // boundary.slip = no_slip: the viscosity acts between fluid and wall particles (v_b = 0)
+  bool corrected_gradient = false;  // physics.pressure_gradient = corrected (correction_matrices, sph_passes.hpp)
   Box<D> container;
   Index prototype_neighbours = 0;  // neighbours of a particle inside the full rest lattice
   // A particle faster than this has diverged (position_divergence): speed_limit_factor times the

@@ -376,3 +376,93 @@ TEST(NoSlipWalls, DragTheFluidAlongTheFloorAndTakeItsMomentum) {
   check_no_slip<2>();
   check_no_slip<3>();
 }
+
+// physics.pressure_gradient = corrected (correction_matrices, Bonet & Lok 1999): L_i makes the
+// discrete gradient of a linear field exact on any arrangement, walls included, wherever the
+// support is complete; the standard gradient is off by the arrangement's moment error.
+template <int D>
+void check_gradient_correction(double jitter) {
+  const double H = 0.3, dx = 0.02;
+  Json j = tank(D, H, dx, "extrapolate");
+  j["jitter"] = jitter;
+  j["seed"] = 7;
+  j["physics"] = {{"pressure_gradient", "corrected"}};
+  StepGradients<D> grad;
+  State<D> s = hydrostatic_state<D>(j, H, grad);
+  ASSERT_TRUE(s.corrected_gradient);
+  correction_matrices(s, grad);
+  ASSERT_EQ(grad.L.size(), size_t(s.fluid.size()));
+  Vec<D> slope = Vec<D>::Zero();
+  for (int d = 0; d < D; ++d) slope[d] = Real(0.5 + d);  // f(x) = 1 + slope . x
+  const auto f = [&](const Vec<D>& x) { return 1 + double(slope.dot(x)); };
+  double worst_corrected = 0, worst_standard = 0;
+  int checked = 0;
+  for (Index i = 0; i < s.fluid.size(); ++i) {
+    if (double(s.fluid.x[i][1]) > H - 1.5 * double(s.h)) continue;  // complete support only
+    Vec<D> sum = Vec<D>::Zero();
+    Index k = s.ff.offsets[i];
+    for (Index jn : s.ff.row(i)) {
+      const Vec<D> xij = s.fluid.x[i] - s.fluid.x[jn];
+      sum += Real(double(s.mass / s.fluid.rho[jn]) * (f(s.fluid.x[jn]) - f(s.fluid.x[i]))) * grad.ff[size_t(k++)] * xij;
+    }
+    Index kb = s.fb.offsets[i];
+    for (Index b : s.fb.row(i)) {
+      const Vec<D> xib = s.fluid.x[i] - s.boundary.x[size_t(b)];
+      sum += Real(double(s.boundary.volume[size_t(b)]) * (f(s.boundary.x[size_t(b)]) - f(s.fluid.x[i]))) * grad.fb[size_t(kb++)] * xib;
+    }
+    worst_standard = std::max(worst_standard, double((sum - slope).norm() / slope.norm()));
+    worst_corrected = std::max(worst_corrected, double((grad.L[size_t(i)] * sum - slope).norm() / slope.norm()));
+    ++checked;
+  }
+  EXPECT_GT(checked, 50);
+  EXPECT_LT(worst_corrected, 1e-4) << "D=" << D << " jitter " << jitter;
+  EXPECT_GT(worst_standard, 5e-3) << "D=" << D << " jitter " << jitter;  // what the correction removes
+}
+
+TEST(CorrectedGradient, IsExactForALinearFieldOnAnyArrangement) {
+  check_gradient_correction<2>(0.0);
+  check_gradient_correction<2>(0.1);
+  check_gradient_correction<3>(0.1);
+}
+
+// On the rest lattice carrying the hydrostatic field, the corrected pressure acceleration
+// balances gravity below the surface's support (the lattice's symmetry leaves no zeroth-moment
+// term); the standard one pushes by the lattice's gradient moment (1.0131 in 2D). The rows
+// next to the floor row take part of its correction (the pair mean), and the row on
+// the floor keeps a residual: the walls' Akinci volumes are not the lattice's, so sum_b
+// psi_b gradW_ib leaves a zeroth moment that the symmetric pressure term carries (2 p_i L_i Z_i)
+// and L_i does not remove; there the correction only reduces the error (asserted: by 40% at least).
+TEST(CorrectedGradient, HydrostaticFieldBalancesGravity) {
+  const double H = 0.3, dx = 0.02;
+  double floor_row[2] = {0, 0};
+  for (const bool corrected : {false, true}) {
+    Json j = tank(2, H, dx, "extrapolate");
+    if (corrected) j["physics"] = {{"pressure_gradient", "corrected"}};
+    StepGradients<2> grad;
+    State<2> s = hydrostatic_state<2>(j, H, grad);
+    if (corrected) correction_matrices(s, grad);
+    WallPressureField<2> walls;
+    walls.prepare(s);
+    const std::vector<Real> pr = pr_of(s);
+    const Real* pr_wall = walls.update(s, pr.data(), s.fluid.rho.data(), true);
+    std::vector<Vec<2>> a(size_t(s.fluid.size()));
+    pressure_force(s, grad, pr.data(), pr_wall, a.data(), [](Index) {});
+    const double expect = corrected ? 1.0 : gradient_moment<2>(s.kernel, dx) * double(s.mass) / (rho0 * dx * dx);
+    int checked = 0;
+    for (Index i = 0; i < s.fluid.size(); ++i) {
+      const double y = s.fluid.x[i][1], ay = double(a[size_t(i)][1]) / g;
+      if (y > H - 1.5 * double(s.h)) continue;
+      if (y < dx) {  // the row on the floor
+        floor_row[corrected] = std::max(floor_row[corrected], std::abs(ay - 1));
+        continue;
+      }
+      // The rows whose support reaches the floor row share its L_j through the pair mean.
+      const double tolerance = corrected && y < 0.5 * dx + double(s.h) ? 5e-3 : 2e-3;
+      EXPECT_NEAR(ay, expect, tolerance) << (corrected ? "corrected" : "standard") << " at " << s.fluid.x[i].transpose();
+      ++checked;
+    }
+    EXPECT_GT(checked, 100);
+  }
+  EXPECT_GT(floor_row[0], 0.02);
+  EXPECT_LT(floor_row[1], 0.6 * floor_row[0]);
+}

@@ -626,8 +626,8 @@ def speed_section(p):
     md += [f"`dam_break_splish_3d` (8,000 particles, 0.5 s), median over 5 repeats of the solver steps per wall second "
            f"(`summary.fps`); {commit}; {cpu}; {dates}. The peer (SPlisHSPlasH) figures are the issue's, on the same "
            "kind of machine, not rerun here.", "",
-           "| solver | steps/s, 2 threads | 1 thread | ms per step (2) | iterations | mean dt (ms) | peer, 2 / 1 threads |",
-           "|---|---:|---:|---:|---:|---:|---|"]
+           "| solver | density tolerance | steps/s, 2 threads | 1 thread | ms per step (2) | loop s (2) | iterations | mean dt (ms) | peer, 2 / 1 threads |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     groups = {}
     for c in cells:
         if c.ok:
@@ -639,7 +639,9 @@ def speed_section(p):
         f2, f1 = median([c.summary("fps") for c in two]), median([c.summary("fps") for c in one])
         solver = (two or one)[0].solver
         peer = PEER.get(solver)
-        md.append(f"| {md_escape(label)} | {fmt(f2, 4)} | {fmt(f1, 4)} | {fmt(1e3 / f2 if f2 else None, 3)} | "
+        tol = (two or one)[0].solver_parameters.get("max_density_error")
+        md.append(f"| {md_escape(label)} | {'–' if tol is None else fmt(100 * tol, 2) + '%'} | {fmt(f2, 4)} | {fmt(f1, 4)} | "
+                  f"{fmt(1e3 / f2 if f2 else None, 3)} | {fmt(median([c.summary('wall_s') for c in two]), 3)} | "
                   f"{fmt(median([c.summary('iterations_avg') for c in two]), 3)} | "
                   f"{fmt(1e3 * (median([c.summary('dt_avg') for c in two]) or 0), 4)} | "
                   f"{'–' if not peer or 'fixed' in label else f'{peer[0]} / {peer[1]}'} |")
