@@ -409,7 +409,7 @@ Json run_block(const RunSpec& spec, const Json& solver_params, long long fluid, 
   r["jitter"] = sc.jitter;
   r["neighbours"] = {{"skin", sc.neighbour_skin}};
   r["physics"] = {{"rest_density", sc.rest_density}, {"gravity", sc.gravity}, {"viscosity", sc.viscosity},
-                  {"kernel", kernel_name(sc.kernel)}};
+                  {"kernel", kernel_name(sc.kernel)}, {"pressure_gradient", sc.pressure_gradient}};
   Json t = {{"end", sc.t_end}, {"cfl", sc.cfl}, {"dt_max", sc.dt_max},
             {"adapt", sc.adapt_iterations ? "iterations" : "none"}, {"iterations_low", sc.iterations_low},
             {"iterations_high", sc.iterations_high}, {"max_rejections", sc.max_rejections},
