@@ -54,6 +54,21 @@ if os.path.isfile(os.path.join(ens, "matrix.json")):
     section = ensemble_markdown(build_validation(cells), source)
     if section:
         tail = "\n" + section
+abl = "results/validation/ablation_pressure_gradient"
+if os.path.isfile(os.path.join(abl, "matrix.json")):
+    # The corrected pressure gradient (scenarios/matrices/ablation_pressure_gradient.json).
+    sys.path.insert(0, "scripts")
+    from sphbench_report.load import load_folders
+    from sphbench_report.validation import build_validation, gradient_markdown
+    cells = load_folders([abl])[0].cells
+    actx = [c.result["context"] for c in cells if c.result]
+    acommits = sorted({c.get("git_commit", "?")[:7] for c in actx})
+    astarts = sorted(c.get("start_time", "") for c in actx if c.get("start_time"))
+    source = (f"From `{abl}/` ({len(actx)} results of `scenarios/matrices/ablation_pressure_gradient.json`, "
+              f"commit {', '.join(acommits)}, run {astarts[0] if astarts else '?'} to {astarts[-1] if astarts else '?'}).")
+    section = gradient_markdown(build_validation(cells), source)
+    if section:
+        tail += "\n" + section
 with open(dst, "w", encoding="utf-8") as h:
     h.write("\n".join(head) + "\n" + text + tail)
 EOF

@@ -121,6 +121,46 @@ def ensemble_markdown(v, source=""):
     return "\n".join(lines) + "\n"
 
 
+def gradient_markdown(v, source=""):
+    """The corrected against the standard pressure gradient on a tank whose probes include a line
+    along the floor (scenarios/matrices/ablation_pressure_gradient.json): per solver variant, rows
+    and gradient, the floor line's mean error and its range along the floor, the RMS error of the
+    probes above the floor (over rho0 g H), the wall force over the weight and the largest speed
+    at the end, after `source` (a sentence naming the results). Empty without such rows."""
+    rows = [r for r in v["hydrostatic"] if r["comparison"]["bottom"]["probes"] >= 3]
+    if not rows:
+        return ""
+    lines = ["## The corrected pressure gradient", "",
+             (source + " " if source else "") + "`physics.pressure_gradient`: `standard` (the default) or `corrected` "
+             "(Bonet & Lok 1999's matrix, the pair's mean on fluid pairs; docs/physics_notes.md). Means over the last "
+             "fifth: the floor line's error (the mean of its probes against ρ0 g H) and its range along the floor (the "
+             "probes' highest minus lowest error: the particle-scale pattern a point probe samples), the RMS error of "
+             "the probes above the floor over ρ0 g H, the wall force over the weight, the largest speed at the end "
+             "over sqrt(g H).", "",
+             "| solver | rows (H/dx) | gradient | floor mean | range along the floor | interior RMS | wall force / weight | v_max end / sqrt(gH) |",
+             "|---|---:|---|---:|---:|---:|---:|---:|"]
+    def gradient(r):
+        g = ((r["cell"].result.get("run") or {}).get("physics") or {}).get("pressure_gradient")
+        return g or r["cell"].parameters.get("physics.pressure_gradient") or "standard"
+    order = {"standard": 0, "corrected": 1}
+    first = {}  # each solver variant where the matrix first lists it
+    for r in rows:
+        first[r["label"]] = min(first.get(r["label"], r["cell"].order), r["cell"].order)
+    keyed = sorted(rows, key=lambda r: (first[r["label"]], round(r["resolution"]), order.get(gradient(r), 2)))
+    for r in keyed:
+        c = r["comparison"]
+        floor = [q for q in c["probes"] if q["rel_error"] is not None and abs(q["y"] - c["bottom"]["y"]) <= 1e-9]
+        above = [q for q in c["probes"] if q["rel_error"] is not None and q["y"] > c["bottom"]["y"] + 1e-9]
+        spread = max(q["rel_error"] for q in floor) - min(q["rel_error"] for q in floor)
+        rms = (sum((q["p_sim"] - q["p_analytic"]) ** 2 for q in above) / len(above)) ** 0.5 / c["rho0_g_H"] if above else None
+        wf = (c.get("wall_force") or {}).get("mean")
+        v_end = c.get("v_end_ratio")
+        lines.append(f"| {md_escape(r['label'])} | {round(r['resolution'])} | {gradient(r)} | {_pct(c['bottom']['rel_error'])} | "
+                     f"{_pct(spread, 1).lstrip('+')} | {_rms_pct(rms)} | {_pct(None if wf is None else wf - 1)} | "
+                     f"{'–' if v_end is None else f'{v_end:.3f}'} |")
+    return "\n".join(lines) + "\n"
+
+
 def _rms_pct(v):
     return "–" if v is None else f"{100 * v:.2f}%"
 
