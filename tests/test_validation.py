@@ -344,6 +344,27 @@ class TestScript(test_cli.SphbenchTestCase):
         self.assertEqual(proc.returncode, 0, proc.stderr)
         return path
 
+    def test_settled_gradient_reads_the_lattice_moment(self):
+        """scripts/settled_gradient.py on a tank a few steps from its rest lattice: the exact
+        hydrostatic field's discrete gradient is the lattice's moment (1.0131 for the 2D cubic
+        spline at h = 2 dx) times m / (rho0 dx^2); a result without snapshots is exit 2."""
+        path = os.path.join(self.tmp, "lattice.json")
+        proc = test_cli.sphbench(["run", os.path.join(test_cli.SCENARIOS, "hydrostatic_2d.json"), "--solver", "wcsph",
+                                  "--set", "spacing=0.025", "--set", "time.end=0.002", "--set", "measure.snapshots=[0.002]",
+                                  "--threads", "1", "--quiet", "--out", path], self.tmp)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        script = os.path.join(SOURCE_DIR, "scripts", "settled_gradient.py")
+        out = subprocess.run([sys.executable, script, path], capture_output=True, text=True)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        with open(path, encoding="utf-8") as f:
+            run = json.load(f)["run"]
+        expect = 1.0131 * run["particle_mass"] / (1000 * run["spacing"] ** 2)
+        line = [l for l in out.stdout.splitlines() if "exact hydrostatic field" in l][0]
+        ratio = float(line.split("= ")[1].split()[0])
+        self.assertAlmostEqual(ratio, expect, delta=2e-3)
+        bare = self.small_tank("bare.json", "wcsph", 0.002)
+        self.assertEqual(subprocess.run([sys.executable, script, bare], capture_output=True, text=True).returncode, 2)
+
     def test_real_runs(self):
         """The program's results for both kinds, read by the script, and valid against the schema."""
         schema = test_cli.load_schema("result")
