@@ -25,7 +25,7 @@ SOURCES = (
     ("wp_full", "results/studies/work_precision", "work_precision.json"),
     ("wp_old", "results/studies/work_precision_old_rule", "work_precision.json before wave 3's step rule and tolerances"),
     ("st_quick", "results/studies/stability_quick", "stability_quick.json"),
-    ("st_wave3", "results/studies/stability_wave3", "stability.json at the new step rule, partial"),
+    ("st_head", "results/studies/stability_head", "stability.json at HEAD's defaults, in progress"),
     ("st_full", "results/studies/stability", "stability.json (the step rule before wave 3)"),
     ("hydro", "results/validation/hydrostatic", "validation_hydrostatic.json: the tank at rest"),
     ("hydro_ens", "results/validation/hydrostatic_ensemble", "validation_hydrostatic_ensemble.json: the 2D tank, four seeds each"),
@@ -511,7 +511,7 @@ def st_section(p):
     md += ["## Stability", "",
            "Largest CFL number at which every seed ran to the end, as at every smaller one (`dt_max` raised so "
            "that the CFL number binds); `max_rejections` 0 = the raw solver, 6 = with step rejection (the default).", ""]
-    for key, what in (("st_quick", "stability_quick"), ("st_wave3", "stability_wave3"), ("st_full", "stability")):
+    for key, what in (("st_quick", "stability_quick"), ("st_head", "stability_head"), ("st_full", "stability")):
         if not p.has(key):
             continue
         cells = p.folders[key].cells
