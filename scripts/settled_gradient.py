@@ -80,9 +80,13 @@ def main(argv):
     if len(argv) not in (2, 3):
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
-    with open(argv[1], encoding="utf-8") as f:
-        result = json.load(f)
-    run = result["run"]
+    try:
+        with open(argv[1], encoding="utf-8") as f:
+            result = json.load(f)
+        run = result["run"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        print(f"settled_gradient: {argv[1]}: expected a sphbench result with a run block ({type(e).__name__}: {e})", file=sys.stderr)
+        return 2
     if len(argv) == 3:
         snap = argv[2]
     else:
@@ -101,7 +105,11 @@ def main(argv):
     up = -g_vec / gn
     if (run.get("physics") or {}).get("pressure_gradient", "standard") != "standard":
         print("settled_gradient: note: the run used the corrected gradient; this measures the standard one on its arrangement")
-    x, rho, p = read_vtp(snap, dim)
+    try:
+        x, rho, p = read_vtp(snap, dim)
+    except (OSError, ValueError, AttributeError) as e:
+        print(f"settled_gradient: {snap}: expected a sphbench snapshot (.vtp) ({type(e).__name__}: {e})", file=sys.stderr)
+        return 2
     _, dW = kernel(run["physics"]["kernel"], dim, h)
     pairs = cKDTree(x).query_pairs(h, output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]

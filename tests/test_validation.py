@@ -363,7 +363,10 @@ class TestScript(test_cli.SphbenchTestCase):
         ratio = float(line.split("= ")[1].split()[0])
         self.assertAlmostEqual(ratio, expect, delta=2e-3)
         bare = self.small_tank("bare.json", "wcsph", 0.002)
-        self.assertEqual(subprocess.run([sys.executable, script, bare], capture_output=True, text=True).returncode, 2)
+        for args in ([bare], [os.path.join(self.tmp, "missing.json")], [path, bare]):  # no snapshot; no file; not a .vtp
+            proc = subprocess.run([sys.executable, script, *args], capture_output=True, text=True)
+            self.assertEqual(proc.returncode, 2, args)
+            self.assertEqual(len(proc.stderr.strip().splitlines()), 1, proc.stderr)
 
     def test_real_runs(self):
         """The program's results for both kinds, read by the script, and valid against the schema."""
