@@ -128,7 +128,9 @@ inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Re
 // gradient (pressure_force_pass) and L_i to a wall pair's.
 // Where the support is incomplete (the free surface, a splash) A_i is singular or nearly so:
 // there L_i = I, decided by A_i's smallest eigenvalue against 0.5, the completeness threshold
-// of the probes (metrics.hpp, DualSPHysics' kclimit), not tuned.
+// of the probes (metrics.hpp, DualSPHysics' kclimit), not tuned. The implicit solvers'
+// diagonals (pressure_diagonal, PCISPH's delta) keep the standard gradient: they scale the
+// iteration's steps, while its fixed point is set by the corrected force it applies.
 // From the step's gradients and the start-of-step density; one pass.
 template <int D>
 inline void correction_matrices(const State<D>& s, StepGradients<D>& grad) {
