@@ -39,36 +39,29 @@ head = ["# The tank at rest: every solver, both wall options, 20 and 40 rows", "
         f"- **Machine:** {'; '.join(cpus)}",
         f"- **Runs:** {starts[0] if starts else '?'} to {starts[-1] if starts else '?'} (the results' start times)",
         "", "![probe pressure against rho0 g (H - y)](validation_hydrostatic.png)", ""]
-tail = ""
-if os.path.isfile(os.path.join(ens, "matrix.json")):
-    # The spread between runs (scenarios/matrices/validation_hydrostatic_ensemble.json).
-    sys.path.insert(0, "scripts")
-    from sphbench_report.load import load_folders
-    from sphbench_report.validation import build_validation, ensemble_markdown
-    cells = load_folders([ens])[0].cells
-    ectx = [c.result["context"] for c in cells if c.result]
-    ecommits = sorted({c.get("git_commit", "?")[:7] for c in ectx})
-    estarts = sorted(c.get("start_time", "") for c in ectx if c.get("start_time"))
-    source = (f"From `{ens}/` ({len(ectx)} results of `scenarios/matrices/validation_hydrostatic_ensemble.json`, "
-              f"commit {', '.join(ecommits)}, run {estarts[0] if estarts else '?'} to {estarts[-1] if estarts else '?'}).")
-    section = ensemble_markdown(build_validation(cells), source)
-    if section:
-        tail = "\n" + section
-abl = "results/validation/ablation_pressure_gradient"
-if os.path.isfile(os.path.join(abl, "matrix.json")):
-    # The corrected pressure gradient (scenarios/matrices/ablation_pressure_gradient.json).
-    sys.path.insert(0, "scripts")
-    from sphbench_report.load import load_folders
-    from sphbench_report.validation import build_validation, gradient_markdown
-    cells = load_folders([abl])[0].cells
-    actx = [c.result["context"] for c in cells if c.result]
-    acommits = sorted({c.get("git_commit", "?")[:7] for c in actx})
-    astarts = sorted(c.get("start_time", "") for c in actx if c.get("start_time"))
-    source = (f"From `{abl}/` ({len(actx)} results of `scenarios/matrices/ablation_pressure_gradient.json`, "
-              f"commit {', '.join(acommits)}, run {astarts[0] if astarts else '?'} to {astarts[-1] if astarts else '?'}).")
-    section = gradient_markdown(build_validation(cells), source)
-    if section:
-        tail += "\n" + section
+sys.path.insert(0, "scripts")
+from sphbench_report.load import load_folders
+from sphbench_report.validation import build_validation, ensemble_markdown, gradient_markdown
+
+
+def section(folder, matrix, markdown):
+    """The section `markdown` writes from the digests in `folder` (results of scenarios/matrices/`matrix`),
+    after a sentence naming them, their commit and dates; "" when the folder is absent or gives none."""
+    if not os.path.isfile(os.path.join(folder, "matrix.json")):
+        return ""
+    cells = load_folders([folder])[0].cells
+    fctx = [c.result["context"] for c in cells if c.result]
+    fcommits = sorted({c.get("git_commit", "?")[:7] for c in fctx})
+    fstarts = sorted(c.get("start_time", "") for c in fctx if c.get("start_time"))
+    source = (f"From `{folder}/` ({len(fctx)} results of `scenarios/matrices/{matrix}`, "
+              f"commit {', '.join(fcommits)}, run {fstarts[0] if fstarts else '?'} to {fstarts[-1] if fstarts else '?'}).")
+    text = markdown(build_validation(cells), source)
+    return "\n" + text if text else ""
+
+
+# The spread between runs, then the corrected pressure gradient.
+tail = (section(ens, "validation_hydrostatic_ensemble.json", ensemble_markdown)
+        + section("results/validation/ablation_pressure_gradient", "ablation_pressure_gradient.json", gradient_markdown))
 with open(dst, "w", encoding="utf-8") as h:
     h.write("\n".join(head) + "\n" + text + tail)
 EOF
