@@ -43,6 +43,7 @@ SOURCES = (
 # threads): the figures of the issue that asked for the comparison, not rerun here.
 PEER = {"pcisph": (41.6, 29.0), "wcsph": (108.5, 72.5)}
 ITERATIVE = ("pcisph", "pcisph_splash", "iisph", "dfsph")
+STUDY = {"st_quick": "stability_quick", "st_head": "stability_head", "st_full": "stability"}  # their files' names
 FIG = "results"  # the figures' folder, beside results.md
 
 
@@ -238,7 +239,8 @@ def answer(p):
                               "show it)." if any(c.summary("density_error_interior") is not None
                                                  for c in p.cells("paper", "solvers"))
                               else " (no committed result records an interior measure yet)."))
-    st = p.cells("st_quick")
+    key = "st_head" if p.has("st_head") and all(c.status in ("ok", "diverged") for c in p.cells("st_head")) else "st_quick"
+    st = p.cells(key)
     if st:
         scenes, _ = stable_table(st)
         for rej, what in ((0, "without"), (6, "with")):
@@ -249,7 +251,7 @@ def answer(p):
                     row[s] = ", ".join(v.split(" ")[0] if not v.startswith("<") else "<" + v.split(" ")[1]
                                        for _, v in vals)
             names = ", ".join(n for n, _ in stable_of(scenes, "pcisph", rej))
-            rows.append((f"largest stable CFL {what} step rejection ({names})", row))
+            rows.append((f"largest stable CFL {what} step rejection ({names}; `{STUDY[key]}`)", row))
         worst = {s: min((0.0 if v.startswith("<") else float(v.split(" ")[0])) for _, v in stable_of(scenes, s, 0))
                  for s in cols if stable_of(scenes, s, 0)}
         least = min(worst.values()) if worst else None
@@ -506,34 +508,67 @@ def wp_section(p):
         md.append("")
 
 
+def divergence_steps(cells):
+    """The steps at which the diverged runs of a folder ended, sorted."""
+    return sorted(int(c.summary("steps") or 0) for c in cells if c.status == "diverged")
+
+
 def st_section(p):
     md = p.md
     md += ["## Stability", "",
            "Largest CFL number at which every seed ran to the end, as at every smaller one (`dt_max` raised so "
            "that the CFL number binds); `max_rejections` 0 = the raw solver, 6 = with step rejection (the default).", ""]
-    for key, what in (("st_quick", "stability_quick"), ("st_head", "stability_head"), ("st_full", "stability")):
-        if not p.has(key):
-            continue
-        cells = p.folders[key].cells
-        commit, cpu, threads, dates = context_text(cells)
-        scenes, table = stable_table(cells)
+    built = {}
+    for key in ("st_quick", "st_head", "st_full"):
+        if p.has(key):
+            cells = p.folders[key].cells
+            built[key] = (cells, context_text(cells)) + stable_table(cells)
+            p.csv(f"{STUDY[key]}.csv", stability.stability_csv(built[key][2]))
+
+    def table(scenes, entry):
         labels = []
         for sc in scenes:
             for r in sc["rows"]:
                 if r["label"] not in labels:
                     labels.append(r["label"])
-        ran = sum(c.status in ("ok", "diverged") for c in cells)
-        md += [f"`{what}` ({ran} of {len(cells)} cells ran; {commit}; {dates}):", "",
-               "| scene | " + " | ".join(labels) + " |", "|---|" + "---:|" * len(labels)]
+        out = ["| scene | " + " | ".join(labels) + " |", "|---|" + "---:|" * len(labels)]
         for sc in scenes:
             if not any(r["states"][x] != "none" for r in sc["rows"] for x in sc["cfls"]):
                 continue
             name = sc["label"].replace("time.max_rejections=", "rejections ").replace("particles=", "")
-            md.append(f"| {md_escape(name)} | " + " | ".join(table[sc["label"]].get(l, "–") for l in labels) + " |")
-        md.append("")
-        p.csv(f"{what}.csv", stability.stability_csv(scenes))
-        if key == "st_quick":
-            p.figure(f"{what}.png", lambda path, s=scenes: stability.plot_stability(s, path))
+            out.append(f"| {md_escape(name)} | " + " | ".join(entry(sc["label"], l) for l in labels) + " |")
+        return out + [""]
+
+    def ran_text(key):
+        cells, (commit, _, _, dates) = built[key][0], built[key][1]
+        ran = sum(c.status in ("ok", "diverged") for c in cells)
+        return f"`{STUDY[key]}` ({ran} of {len(cells)} cells ran; {commit}; {dates})"
+
+    def early_text(key, steps=10):
+        d = divergence_steps(built[key][0])
+        if not d:
+            return "no run diverged"
+        return (f"{len(d)} diverged, {sum(1 for x in d if x <= steps)} of them within their first {steps} steps "
+                f"(the earliest at step {d[0]})")
+
+    if "st_quick" in built:
+        md += [ran_text("st_quick") + ":", ""] + table(built["st_quick"][2], lambda sc, l: built["st_quick"][3][sc].get(l, "–"))
+        p.figure("stability_quick.png", lambda path, s=built["st_quick"][2]: stability.plot_stability(s, path))
+    if "st_head" in built and "st_full" in built:
+        new, old = built["st_head"][3], built["st_full"][3]
+
+        def entry(sc, l):
+            a, b = old.get(sc, {}).get(l, "–"), new.get(sc, {}).get(l, "–")
+            return b if a == b else f"{a} → {b}"
+        md += [f"The full map at HEAD's defaults, {ran_text('st_head')}, against the same matrix under the step rule "
+               f"before wave 3, {ran_text('st_full')}; an entry `old → new` where the verdict changed. At HEAD: "
+               f"{early_text('st_head')}; before: {early_text('st_full')}.", ""]
+        md += table(built["st_head"][2], entry)
+        p.figure("stability_head.png", lambda path, s=built["st_head"][2]: stability.plot_stability(s, path))
+    else:
+        for key in ("st_head", "st_full"):
+            if key in built:
+                md += [ran_text(key) + ":", ""] + table(built[key][2], lambda sc, l, t=built[key][3]: t[sc].get(l, "–"))
 
 
 def validation_section(p):
