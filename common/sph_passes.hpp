@@ -356,6 +356,25 @@ inline void integrate(State<D>& s, const Vec<D>* a_other, const Vec<D>* a_pressu
   });
 }
 
+// Whether integrate(s, a_other, a_pressure, dt) would leave a fluid particle where
+// position_divergence (common/metrics.hpp) ends the run at the next step: a non-finite position
+// or velocity, outside the container by more than h, or past the speed limit. The same update
+// as integrate, read only: step rejection repeats such a step at half dt.
+template <int D>
+inline bool integration_would_diverge(const State<D>& s, const Vec<D>* a_other, const Vec<D>* a_pressure, Real dt) {
+  const Vec<D>* x = s.fluid.x.data();
+  const Vec<D>* v = s.fluid.v.data();
+  const Real speed2 = s.speed_limit * s.speed_limit;  // +inf when no limit
+  return parallel_max(s.fluid.size(), [&](Index i) {
+           const Vec<D> a = a_other[i] + a_pressure[i];
+           const Vec<D> vn = v[i] + dt * a;
+           const Vec<D> xn = x[i] + dt * vn;
+           const bool bad = !xn.allFinite() || !vn.allFinite() || s.container.outside_by(xn) > s.h ||
+                            vn.squaredNorm() > speed2;
+           return bad ? 1.0 : 0.0;
+         }) >= 1.0;
+}
+
 // Largest |a_i| over n vectors.
 template <int D>
 inline Real largest_norm(Index n, const Vec<D>* a) {

@@ -64,7 +64,8 @@ struct TimeStepRule {
   double t_stop = std::numeric_limits<double>::infinity();
   // Step rejection (iterative solvers): a step whose pressure solve fails (its iteration
   // diverged at max_iterations, or the step carries the largest predicted compression over
-  // reject_compression from a state within it) is solved again at half the step, up to
+  // reject_compression from a state within it, or integrating it would throw a particle past
+  // the speed limit or out of the container) is solved again at half the step, up to
   // max_rejections times and never below 2^-max_rejections of the uncapped step; after a
   // rejection the next steps are capped at the accepted step, the cap growing by dt_growth per
   // step [IAGT10: PCISPH's density-error-driven step, reverted and repeated when too large].

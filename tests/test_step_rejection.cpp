@@ -266,3 +266,48 @@ TEST(StepRejection, ParticleAboveTheSpeedLimitDiverges) {
   EXPECT_NE(r.reason.find("faster than"), std::string::npos) << r.reason;
   EXPECT_TRUE(solver.solves.empty());
 }
+
+// A step whose solve met its tolerance but whose integration would throw a particle past the
+// speed limit (what position_divergence ends the run for at the next step) is repeated at half
+// the step; without rejection the same step is taken and the run ends at the next one.
+TEST(StepRejection, StepThatWouldThrowAParticleIsHalved) {
+  // Pushes particle 3 upward with a fixed acceleration K: at dt_max its speed after the step is
+  // 1.5 times the speed limit, at half of it 0.75 times (less gravity's share).
+  class Kick final : public Solver<2> {
+   public:
+    explicit Kick(Real K) : m_K(K) {}
+    Json parameters() const override { return Json::object(); }
+    std::string name() const override { return "kick"; }
+    std::vector<Real> solves;
+
+   protected:
+    void solve_pressure(State<2>&, Real dt, PressureReport& report) override {
+      for (auto& a : m_a_pressure) a.setZero();
+      m_a_pressure[3] = Vec<2>(Real(0), m_K);
+      report = predicts(0.0);
+      solves.push_back(dt);
+    }
+
+   private:
+    Real m_K;
+  };
+  const TimeStepRule r = rule();
+  State<2> s = tank();
+  const Real K = Real(1.5) * s.speed_limit / r.dt_max;
+  Kick kick(K);
+  const StepResult res = kick.step(s, r, nullptr);
+  ASSERT_EQ(kick.solves.size(), 2u);
+  EXPECT_NEAR(double(kick.solves[0]), double(r.dt_max), 1e-9);
+  EXPECT_NEAR(double(kick.solves[1]), 0.5 * double(r.dt_max), 1e-9);
+  EXPECT_EQ(res.pressure.rejections, 1);
+  EXPECT_FALSE(res.diverged);
+  EXPECT_LT(double(s.fluid.v[3].norm()), double(s.speed_limit));
+
+  TimeStepRule off = rule();
+  off.max_rejections = 0;
+  State<2> t = tank();
+  Kick taken(K);
+  EXPECT_EQ(taken.step(t, off, nullptr).pressure.rejections, 0);
+  EXPECT_GT(double(t.fluid.v[3].norm()), double(t.speed_limit));
+  EXPECT_TRUE(taken.step(t, off, nullptr).diverged);
+}
