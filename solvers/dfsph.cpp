@@ -23,6 +23,7 @@ class Dfsph final : public Solver<D> {
       : m_density(read_iteration_control(params, density_iteration)),
         m_divergence(read_iteration_control(params, divergence_iteration)),
         m_divergence_solve(params.at("divergence_solve").get<std::string>() == "on"),
+        m_warm_fraction(params.at("warm_start").get<double>()),
         m_diag_floor(pressure_diagonal_floor(s)) {}
   std::string name() const override { return "dfsph"; }
   Json parameters() const override {
@@ -30,6 +31,7 @@ class Dfsph final : public Solver<D> {
     write_iteration_control(p, m_density, density_iteration);
     write_iteration_control(p, m_divergence, divergence_iteration);
     p["divergence_solve"] = m_divergence_solve ? "on" : "off";
+    p["warm_start"] = m_warm_fraction;
     return p;
   }
 
@@ -57,6 +59,7 @@ class Dfsph final : public Solver<D> {
     const Index* id = s.fluid.id.data();
     const Real rho0 = s.rho0, inv_rho0 = Real(1) / s.rho0, inv_dt = Real(1) / dt;
     const StepGradients<D>& grad = this->m_grad;
+    const Real warm = Real(m_warm_fraction);
 
     pressure_diagonal(s, grad, inv_diag);
     const Real floor = Real(m_diag_floor);
@@ -83,17 +86,20 @@ class Dfsph final : public Solver<D> {
       });
       return IterationError{e.sum[0] / double(std::max<Index>(n, 1)), e.max};
     };
-    // Starts a solve: sum = 0, then the warm start's increments: half the previous sums, at the
-    // particles that the solve's v* compresses (Drho/Dt > 0, or rho* > rho0). The increments
-    // only push (they are >= 0), so a warm start cannot be taken back within the step: the
-    // previous sums in full diverged on a settling tank, and halved everywhere left it ringing
-    // (measured: largest speed 0.29 m/s after 0.54 s, against 0.12 m/s like this).
+    // Starts a solve: sum = 0, then the warm start's increments: warm_start (default one half)
+    // times the previous sums, at the particles that the solve's v* compresses (Drho/Dt > 0, or
+    // rho* > rho0). The increments only push (they are >= 0), so a warm start cannot be taken
+    // back within the step: the previous sums in full diverged on a settling tank (47294b4), and
+    // halved everywhere left it ringing (largest speed 0.29 m/s after 0.54 s, against 0.12 m/s
+    // like this). But on the 40-row hydrostatic_2d the half warm start reads the floor 3.2% low
+    // with the iterations alternating 2-77 a step; without it (0) +1.4%, as IISPH, for as many
+    // iterations over the run (docs/physics_notes.md): the default is not decided yet.
     const auto warm_start = [&](const std::vector<Real>& previous, Real scale, bool density) {
       parallel_for(n, [&](Index i) {
         sum[i] = 0;
         const Real rate = density_rate_at(s, grad, v_star, i);
         const bool compressed = density ? rho[i] + dt * rate > rho0 : rate > Real(0);
-        inc[i] = compressed ? Real(0.5) * previous[size_t(id[i])] * scale : Real(0);
+        inc[i] = compressed ? warm * previous[size_t(id[i])] * scale : Real(0);
       });
       apply();
     };
@@ -176,6 +182,7 @@ class Dfsph final : public Solver<D> {
  private:
   IterationControl m_density, m_divergence;
   bool m_divergence_solve;
+  double m_warm_fraction;  // warm_start
   double m_diag_floor;
   std::vector<Real> m_inv_diag, m_sum, m_total, m_warm_density, m_warm_divergence;
   std::vector<Vec<D>> m_v_star, m_a_inc;
@@ -197,6 +204,10 @@ SolverInfo dfsph_info() {
   };
   info.params.push_back({"divergence_solve", ParamSpec::Kind::choice, "the divergence solve before the density solve",
                          Json("on"), 0, 0, false, {"on", "off"}});
+  info.params.push_back({"warm_start", ParamSpec::Kind::number,
+                         "fraction of the previous step's pressure sums each solve starts from, at the particles it "
+                         "compresses (0: from zero)",
+                         Json(0.5), 0, 1, false, {}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<Dfsph<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<Dfsph<3>>(p, s); };
   return info;

@@ -391,6 +391,8 @@ BAD_INPUT = [
          pointer="/solver/iisph/max_density_error", schema=False, needs="iisph"),
     Case("dfsph divergence_solve unknown", edit("/solver", {"dfsph": {"divergence_solve": "yes"}}),
          pointer="/solver/dfsph/divergence_solve", schema=False, needs="dfsph"),
+    Case("dfsph warm_start above one", edit("/solver", {"dfsph": {"warm_start": 1.5}}),
+         pointer="/solver/dfsph/warm_start", schema=False, needs="dfsph"),
     Case("dfsph divergence min above max", edit("/solver", {"dfsph": {"divergence_min_iterations": 5,
                                                                      "divergence_max_iterations": 2}}),
          pointer="/solver/dfsph/divergence_min_iterations", schema=False, needs="dfsph"),
