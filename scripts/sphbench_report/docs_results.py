@@ -25,7 +25,7 @@ SOURCES = (
     ("wp_full", "results/studies/work_precision", "work_precision.json"),
     ("wp_old", "results/studies/work_precision_old_rule", "work_precision.json before wave 3's step rule and tolerances"),
     ("st_quick", "results/studies/stability_quick", "stability_quick.json"),
-    ("st_head", "results/studies/stability_head", "stability.json at HEAD's defaults, in progress"),
+    ("st_head", "results/studies/stability_head", "stability.json at HEAD's defaults"),
     ("st_full", "results/studies/stability", "stability.json (the step rule before wave 3)"),
     ("hydro", "results/validation/hydrostatic", "validation_hydrostatic.json: the tank at rest"),
     ("hydro_ens", "results/validation/hydrostatic_ensemble", "validation_hydrostatic_ensemble.json: the 2D tank, four seeds each"),
@@ -548,8 +548,13 @@ def st_section(p):
         d = divergence_steps(built[key][0])
         if not d:
             return "no run diverged"
-        return (f"{len(d)} diverged, {sum(1 for x in d if x <= steps)} of them within their first {steps} steps "
+        cells = built[key][0]
+        text = (f"{len(d)} diverged, {sum(1 for x in d if x <= steps)} of them within their first {steps} steps "
                 f"(the earliest at step {d[0]})")
+        if not any(c.summary("energy_rise_fraction") is not None for c in cells):
+            return text + " (energy not recorded then)"
+        warned = sum(1 for c in cells if c.status == "ok" and any(w.get("kind") == "energy_rise" for w in c.warnings))
+        return text + f", and {warned} of the runs that ended ok carry an energy-rise warning"
 
     if "st_quick" in built:
         md += [ran_text("st_quick") + ":", ""] + table(built["st_quick"][2], lambda sc, l: built["st_quick"][3][sc].get(l, "–"))
