@@ -93,7 +93,8 @@ class Dfsph final : public Solver<D> {
     // halved everywhere left it ringing (largest speed 0.29 m/s after 0.54 s, against 0.12 m/s
     // like this). But on the 40-row hydrostatic_2d the half warm start reads the floor 3.2% low
     // with the iterations alternating 2-77 a step; without it (0) +1.4%, as IISPH, for as many
-    // iterations over the run (docs/physics_notes.md): the default is not decided yet.
+    // iterations over the run, while on the dam breaks and splash_3d 0 took 1.29-1.34 times
+    // the pressure evaluations (docs/physics_notes.md): 0.5 stays the default.
     const auto warm_start = [&](const std::vector<Real>& previous, Real scale, bool density) {
       parallel_for(n, [&](Index i) {
         sum[i] = 0;
