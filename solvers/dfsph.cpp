@@ -94,7 +94,7 @@ class Dfsph final : public Solver<D> {
     // like this). But on the 40-row hydrostatic_2d the half warm start reads the floor 3.2% low
     // with the iterations alternating 2-77 a step; without it (0) +1.4%, as IISPH, for as many
     // iterations over the run, while on the dam breaks and splash_3d 0 took 1.29-1.34 times
-    // the pressure evaluations (docs/physics_notes.md): 0.5 stays the default.
+    // the pressure evaluations, and in 3D 0 read the tank lower (docs/physics_notes.md): 0.5 stays.
     const auto warm_start = [&](const std::vector<Real>& previous, Real scale, bool density) {
       parallel_for(n, [&](Index i) {
         sum[i] = 0;
