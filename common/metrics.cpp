@@ -231,15 +231,7 @@ template <int D>
 std::string position_divergence(const State<D>& s) {
   const Index n = s.fluid.size();
   const Real limit = s.h;
-  const Real speed2 = s.speed_limit * s.speed_limit;  // +inf when no limit
-  // 2: non-finite position or velocity, 1: out of the container by more than h or past the
-  // speed limit, 0: fine.
-  const auto offence = [&](Index i) {
-    const Vec<D>& x = s.fluid.x[i];
-    const Vec<D>& v = s.fluid.v[i];
-    if (!x.allFinite() || !v.allFinite()) return 2.0;
-    return s.container.outside_by(x) > limit || v.squaredNorm() > speed2 ? 1.0 : 0.0;
-  };
+  const auto offence = [&](Index i) { return particle_offence(s, s.fluid.x[i], s.fluid.v[i]); };
   if (parallel_max(n, offence) < 1.0) return "";
   // Name the first offending particle (lowest slot), for the record.
   for (Index i = 0; i < n; ++i) {

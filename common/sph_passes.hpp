@@ -364,14 +364,10 @@ template <int D>
 inline bool integration_would_diverge(const State<D>& s, const Vec<D>* a_other, const Vec<D>* a_pressure, Real dt) {
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* v = s.fluid.v.data();
-  const Real speed2 = s.speed_limit * s.speed_limit;  // +inf when no limit
   return parallel_max(s.fluid.size(), [&](Index i) {
            const Vec<D> a = a_other[i] + a_pressure[i];
            const Vec<D> vn = v[i] + dt * a;
-           const Vec<D> xn = x[i] + dt * vn;
-           const bool bad = !xn.allFinite() || !vn.allFinite() || s.container.outside_by(xn) > s.h ||
-                            vn.squaredNorm() > speed2;
-           return bad ? 1.0 : 0.0;
+           return particle_offence(s, Vec<D>(x[i] + dt * vn), vn);
          }) >= 1.0;
 }
 

@@ -105,4 +105,13 @@ struct State {
   void keep_within_support(const NeighbourList& candidates, const Vec<D>* xj, NeighbourList& out);
 };
 
+// What ends a run for one fluid particle at x moving at v (position_divergence): 2 a non-finite
+// position or velocity, 1 outside the container by more than h or faster than the speed limit,
+// 0 fine. Step rejection asks it of the step's predicted end (integration_would_diverge).
+template <int D>
+inline double particle_offence(const State<D>& s, const Vec<D>& x, const Vec<D>& v) {
+  if (!x.allFinite() || !v.allFinite()) return 2.0;
+  return s.container.outside_by(x) > s.h || v.squaredNorm() > s.speed_limit * s.speed_limit ? 1.0 : 0.0;
+}
+
 }  // namespace sph

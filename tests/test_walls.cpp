@@ -117,8 +117,11 @@ void check_wall_force(double dx, double tolerance) {
   EXPECT_NEAR(c, D == 2 ? 1.0131 : 1.0200, 1e-4);
   const double weight = double(s.mass) * double(s.fluid.size()) * g;
   EXPECT_NEAR(-f[1], c * weight, tolerance * weight) << "D=" << D << " dx=" << dx;
-  for (int d = 0; d < D; ++d)
-    if (d != 1) EXPECT_NEAR(f[size_t(d)], 0.0, 1e-4 * weight) << "D=" << D << " axis " << d;
+  for (int d = 0; d < D; ++d) {
+    if (d != 1) {
+      EXPECT_NEAR(f[size_t(d)], 0.0, 1e-4 * weight) << "D=" << D << " axis " << d;
+    }
+  }
   // The mirror's wall force is short of the weight: its walls carry p_i, not p_i + rho g dy.
   const std::vector<double> mirror = wall_force(s, grad, pr.data(), nullptr);
   EXPECT_LT(-mirror[1], -f[1]) << "D=" << D;
