@@ -91,10 +91,8 @@ class Dfsph final : public Solver<D> {
     // rho* > rho0). The increments only push (they are >= 0), so a warm start cannot be taken
     // back within the step: the previous sums in full diverged on a settling tank (47294b4), and
     // halved everywhere left it ringing (largest speed 0.29 m/s after 0.54 s, against 0.12 m/s
-    // like this). But on the 40-row hydrostatic_2d the half warm start reads the floor 3.2% low
-    // with the iterations alternating 2-77 a step; without it (0) +1.4%, as IISPH, for as many
-    // iterations over the run, while on the dam breaks and splash_3d 0 took 1.29-1.34 times
-    // the pressure evaluations, and in 3D 0 read the tank lower (docs/physics_notes.md): 0.5 stays.
+    // like this). What it costs a tank at rest and saves a moving scene, measured at 0 and 0.5:
+    // docs/physics_notes.md ("DFSPH's warm start").
     const auto warm_start = [&](const std::vector<Real>& previous, Real scale, bool density) {
       parallel_for(n, [&](Index i) {
         sum[i] = 0;

@@ -127,10 +127,10 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
     const double excess = r.pressure.compression_max - rule.reject_compression;
     const double added = r.pressure.compression_max - r.density.max;
     // Or the step would end the run: integrating it would throw a particle past the speed
-    // limit or out of the container (position_divergence at the next step). A solve that met
-    // its tolerance can do that where its fixed point does not exist (the paper's term at tight
-    // tolerances, docs/physics_notes.md); measured on stability.json's dam_break_2d
-    // (pcisph_splash, CFL 0.5, seed 2: a particle at 194 m/s in a converged step at 0.51 s).
+    // limit or out of the container (position_divergence at the next step). A solve that passed
+    // both tests above can do that where its fixed point does not exist (the paper's term at
+    // tight tolerances, docs/physics_notes.md); measured on stability.json's dam_break_2d
+    // (pcisph_splash, CFL 0.5, seed 2: a particle at 194 m/s at 0.51 s).
     // A run that ends ok never meets it, so it changes only runs that diverged before.
     const bool failed = r.pressure.iteration_diverged ||
                         (excess > 0 && added >= excess) ||

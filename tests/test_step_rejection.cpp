@@ -30,7 +30,8 @@ State<2> tank() {
 }
 
 // Reports what `script(dt, call, start)` says (start: the start-of-step state's largest
-// compression) and applies no pressure force; records each solve's dt.
+// compression) and applies no pressure force but `kick` on particle `kicked` (none: -1); records
+// each solve's dt.
 class ScriptedSolver final : public Solver<2> {
  public:
   using Script = std::function<PressureReport(Real, int, double)>;
@@ -38,10 +39,13 @@ class ScriptedSolver final : public Solver<2> {
   Json parameters() const override { return Json::object(); }
   std::string name() const override { return "scripted"; }
   std::vector<Real> solves;
+  Index kicked = -1;
+  Vec<2> kick = Vec<2>::Zero();
 
  protected:
   void solve_pressure(State<2>& s, Real dt, PressureReport& report) override {
     for (auto& a : m_a_pressure) a.setZero();
+    if (kicked >= 0) m_a_pressure[size_t(kicked)] = kick;
     report = m_script(dt, int(solves.size()), density_errors(s).max);
     solves.push_back(dt);
   }
@@ -273,28 +277,13 @@ TEST(StepRejection, ParticleAboveTheSpeedLimitDiverges) {
 TEST(StepRejection, StepThatWouldThrowAParticleIsHalved) {
   // Pushes particle 3 upward with a fixed acceleration K: at dt_max its speed after the step is
   // 1.5 times the speed limit, at half of it 0.75 times (less gravity's share).
-  class Kick final : public Solver<2> {
-   public:
-    explicit Kick(Real K) : m_K(K) {}
-    Json parameters() const override { return Json::object(); }
-    std::string name() const override { return "kick"; }
-    std::vector<Real> solves;
-
-   protected:
-    void solve_pressure(State<2>&, Real dt, PressureReport& report) override {
-      for (auto& a : m_a_pressure) a.setZero();
-      m_a_pressure[3] = Vec<2>(Real(0), m_K);
-      report = predicts(0.0);
-      solves.push_back(dt);
-    }
-
-   private:
-    Real m_K;
-  };
+  const auto converged = [](Real, int, double) { return predicts(0.0); };
   const TimeStepRule r = rule();
   State<2> s = tank();
   const Real K = Real(1.5) * s.speed_limit / r.dt_max;
-  Kick kick(K);
+  ScriptedSolver kick(converged);
+  kick.kicked = 3;
+  kick.kick = Vec<2>(Real(0), K);
   const StepResult res = kick.step(s, r, nullptr);
   ASSERT_EQ(kick.solves.size(), 2u);
   EXPECT_NEAR(double(kick.solves[0]), double(r.dt_max), 1e-9);
@@ -306,7 +295,9 @@ TEST(StepRejection, StepThatWouldThrowAParticleIsHalved) {
   TimeStepRule off = rule();
   off.max_rejections = 0;
   State<2> t = tank();
-  Kick taken(K);
+  ScriptedSolver taken(converged);
+  taken.kicked = 3;
+  taken.kick = Vec<2>(Real(0), K);
   EXPECT_EQ(taken.step(t, off, nullptr).pressure.rejections, 0);
   EXPECT_GT(double(t.fluid.v[3].norm()), double(t.speed_limit));
   EXPECT_TRUE(taken.step(t, off, nullptr).diverged);

@@ -239,7 +239,8 @@ def answer(p):
                               "show it)." if any(c.summary("density_error_interior") is not None
                                                  for c in p.cells("paper", "solvers"))
                               else " (no committed result records an interior measure yet)."))
-    key = "st_head" if p.has("st_head") and all(c.status in ("ok", "diverged") for c in p.cells("st_head")) else "st_quick"
+    head_cells = p.cells("st_head")
+    key = "st_head" if head_cells and len(stability.ran_of(head_cells)) == len(head_cells) else "st_quick"
     st = p.cells(key)
     if st:
         scenes, _ = stable_table(st)
@@ -518,12 +519,13 @@ def st_section(p):
     md += ["## Stability", "",
            "Largest CFL number at which every seed ran to the end, as at every smaller one (`dt_max` raised so "
            "that the CFL number binds); `max_rejections` 0 = the raw solver, 6 = with step rejection (the default).", ""]
-    built = {}
+    built = {}  # key: {cells, context, scenes, table}
     for key in ("st_quick", "st_head", "st_full"):
         if p.has(key):
             cells = p.folders[key].cells
-            built[key] = (cells, context_text(cells)) + stable_table(cells)
-            p.csv(f"{STUDY[key]}.csv", stability.stability_csv(built[key][2]))
+            scenes, table_ = stable_table(cells)
+            built[key] = {"cells": cells, "context": context_text(cells), "scenes": scenes, "table": table_}
+            p.csv(f"{STUDY[key]}.csv", stability.stability_csv(scenes))
 
     def table(scenes, entry):
         labels = []
@@ -540,15 +542,15 @@ def st_section(p):
         return out + [""]
 
     def ran_text(key):
-        cells, (commit, _, _, dates) = built[key][0], built[key][1]
-        ran = sum(c.status in ("ok", "diverged") for c in cells)
-        return f"`{STUDY[key]}` ({ran} of {len(cells)} cells ran; {commit}; {dates})"
+        cells, (commit, _, _, dates) = built[key]["cells"], built[key]["context"]
+        return f"`{STUDY[key]}` ({len(stability.ran_of(cells))} of {len(cells)} cells ran; {commit}; {dates})"
 
-    def early_text(key, steps=10):
-        d = divergence_steps(built[key][0])
+    def outcome_text(key, steps=10):
+        """The folder's divergences (how many within the first `steps` steps) and energy warnings."""
+        cells = built[key]["cells"]
+        d = divergence_steps(cells)
         if not d:
             return "no run diverged"
-        cells = built[key][0]
         text = (f"{len(d)} diverged, {sum(1 for x in d if x <= steps)} of them within their first {steps} steps "
                 f"(the earliest at step {d[0]})")
         if not any(c.summary("energy_rise_fraction") is not None for c in cells):
@@ -557,23 +559,24 @@ def st_section(p):
         return text + f", and {warned} of the runs that ended ok carry an energy-rise warning"
 
     if "st_quick" in built:
-        md += [ran_text("st_quick") + ":", ""] + table(built["st_quick"][2], lambda sc, l: built["st_quick"][3][sc].get(l, "–"))
-        p.figure("stability_quick.png", lambda path, s=built["st_quick"][2]: stability.plot_stability(s, path))
+        q = built["st_quick"]
+        md += [ran_text("st_quick") + ":", ""] + table(q["scenes"], lambda sc, l: q["table"][sc].get(l, "–"))
+        p.figure("stability_quick.png", lambda path, s=q["scenes"]: stability.plot_stability(s, path))
     if "st_head" in built and "st_full" in built:
-        new, old = built["st_head"][3], built["st_full"][3]
+        new, old = built["st_head"]["table"], built["st_full"]["table"]
 
         def entry(sc, l):
             a, b = old.get(sc, {}).get(l, "–"), new.get(sc, {}).get(l, "–")
             return b if a == b else f"{a} → {b}"
         md += [f"The full map at HEAD's defaults, {ran_text('st_head')}, against the same matrix under the step rule "
                f"before wave 3, {ran_text('st_full')}; an entry `old → new` where the verdict changed. At HEAD: "
-               f"{early_text('st_head')}; before: {early_text('st_full')}.", ""]
-        md += table(built["st_head"][2], entry)
-        p.figure("stability_head.png", lambda path, s=built["st_head"][2]: stability.plot_stability(s, path))
+               f"{outcome_text('st_head')}; before: {outcome_text('st_full')}.", ""]
+        md += table(built["st_head"]["scenes"], entry)
+        p.figure("stability_head.png", lambda path, s=built["st_head"]["scenes"]: stability.plot_stability(s, path))
     else:
         for key in ("st_head", "st_full"):
             if key in built:
-                md += [ran_text(key) + ":", ""] + table(built[key][2], lambda sc, l, t=built[key][3]: t[sc].get(l, "–"))
+                md += [ran_text(key) + ":", ""] + table(built[key]["scenes"], lambda sc, l, t=built[key]["table"]: t[sc].get(l, "–"))
 
 
 def validation_section(p):
