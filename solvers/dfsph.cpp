@@ -24,6 +24,7 @@ class Dfsph final : public Solver<D> {
         m_divergence(read_iteration_control(params, divergence_iteration)),
         m_divergence_solve(params.at("divergence_solve").get<std::string>() == "on"),
         m_warm_fraction(params.at("warm_start").get<double>()),
+        m_omega(params.at("omega").get<double>()),
         m_diag_floor(pressure_diagonal_floor(s)) {}
   std::string name() const override { return "dfsph"; }
   Json parameters() const override {
@@ -32,6 +33,7 @@ class Dfsph final : public Solver<D> {
     write_iteration_control(p, m_divergence, divergence_iteration);
     p["divergence_solve"] = m_divergence_solve ? "on" : "off";
     p["warm_start"] = m_warm_fraction;
+    p["omega"] = m_omega;
     return p;
   }
 
@@ -60,6 +62,7 @@ class Dfsph final : public Solver<D> {
     const Real rho0 = s.rho0, inv_rho0 = Real(1) / s.rho0, inv_dt = Real(1) / dt;
     const StepGradients<D>& grad = this->m_grad;
     const Real warm = Real(m_warm_fraction);
+    const Real omega = Real(m_omega);
 
     pressure_diagonal(s, grad, inv_diag);
     const Real floor = Real(m_diag_floor);
@@ -120,7 +123,7 @@ class Dfsph final : public Solver<D> {
             return reduce([&](Index i) {
               const bool inner = has_inner_neighbourhood(s, i);
               const Real rate = inner ? std::max(density_rate_at(s, grad, v_star, i), Real(0)) : Real(0);
-              inc[i] = rate * inv_diag[i] * inv_dt;  // [BK17 eq. 15]
+              inc[i] = omega * rate * inv_diag[i] * inv_dt;  // [BK17 eq. 15], relaxed
               return double(rate * dt * inv_rho0);
             });
           },
@@ -153,7 +156,7 @@ class Dfsph final : public Solver<D> {
         [&] {
           return reduce([&](Index i) {
             const Real excess = std::max(rho[i] + dt * density_rate_at(s, grad, v_star, i) - rho0, Real(0));
-            inc[i] = excess * inv_diag[i] * inv_dt2;  // [BK17 eq. 12]
+            inc[i] = omega * excess * inv_diag[i] * inv_dt2;  // [BK17 eq. 12], relaxed
             return double(excess * inv_rho0);
           });
         },
@@ -182,6 +185,7 @@ class Dfsph final : public Solver<D> {
   IterationControl m_density, m_divergence;
   bool m_divergence_solve;
   double m_warm_fraction;  // warm_start
+  double m_omega;          // omega: the increments' relaxation
   double m_diag_floor;
   std::vector<Real> m_inv_diag, m_sum, m_total, m_warm_density, m_warm_divergence;
   std::vector<Vec<D>> m_v_star, m_a_inc;
@@ -207,6 +211,14 @@ SolverInfo dfsph_info() {
                          "fraction of the previous step's pressure sums each solve starts from, at the particles it "
                          "compresses (0: from zero)",
                          Json(0.5), 0, 1, false, {}});
+  // omega < 1: the unrelaxed push-only Jacobi (omega 1, BK17's and SPlisHSPlasH's) overshoots,
+  // and as its increments cannot be taken back a tank at rest falls into a two-step cycle (a step
+  // of 40-100 iterations that pushes the column up, then steps of 2 that let it fall): the floor
+  // pressure swung between 0.1 and 4 times rho0 g H from step to step. Measured (2D and 3D tanks,
+  // 20 to 80 rows, and the dam breaks' cost) in docs/physics_notes.md ("DFSPH's relaxation").
+  info.params.push_back({"omega", ParamSpec::Kind::number,
+                         "relaxation of both solves' Jacobi increments (1: unrelaxed, as Bender & Koschier)", Json(0.7),
+                         0, 1, true, {}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<Dfsph<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<Dfsph<3>>(p, s); };
   return info;

@@ -21,12 +21,14 @@ class Iisph final : public Solver<D> {
   Iisph(const Json& params, const State<D>& s)
       : m_control(read_iteration_control(params, iisph_iteration)),
         m_omega(params.at("omega").get<double>()),
+        m_warm(params.at("warm_start").get<double>()),
         m_diag_floor(pressure_diagonal_floor(s)) {}
   std::string name() const override { return "iisph"; }
   Json parameters() const override {
     Json p;
     write_iteration_control(p, m_control, iisph_iteration);
     p["omega"] = m_omega;
+    p["warm_start"] = m_warm;
     return p;
   }
 
@@ -47,7 +49,7 @@ class Iisph final : public Solver<D> {
     const Vec<D>* v = s.fluid.v.data();
     const Vec<D>* a_other = this->m_a_other.data();
     const Real* rho = s.fluid.rho.data();
-    const Real rho0 = s.rho0, omega = Real(m_omega), dt2 = dt * dt;
+    const Real rho0 = s.rho0, omega = Real(m_omega), warm = Real(m_warm), dt2 = dt * dt;
 
     pressure_diagonal(s, this->m_grad, diag);
     const Real floor = Real(m_diag_floor);
@@ -55,7 +57,7 @@ class Iisph final : public Solver<D> {
     parallel_for(n, [&](Index i) {
       rho_adv[i] = rho[i] + dt * density_rate_at(s, this->m_grad, v_adv, i);  // [ICS+14 eq. 4]
       diag[i] = diag[i] > floor ? -dt2 * diag[i] / (rho[i] * rho[i]) : Real(0);  // a_ii
-      p[i] = Real(0.5) * p[i];                                                 // warm start
+      p[i] = warm * p[i];                                                      // warm start
       pr[i] = p[i] / (rho[i] * rho[i]);
     });
     // An iteration: the pressure force of p^l, then one pass for (A p^l)_i, the compression it
@@ -97,6 +99,7 @@ class Iisph final : public Solver<D> {
  private:
   IterationControl m_control;
   double m_omega;
+  double m_warm;  // warm_start
   double m_diag_floor;
   std::vector<Real> m_diag, m_rho_adv, m_p_next, m_pr_next;
   std::vector<Vec<D>> m_v_adv;
@@ -113,6 +116,13 @@ SolverInfo iisph_info() {
   info.params = iteration_params(iisph_iteration);
   info.check_parameters = [](const Json& p) { read_iteration_control(p, iisph_iteration); };
   info.params.push_back({"omega", ParamSpec::Kind::number, "relaxation of the Jacobi update", Json(0.5), 0, 1, true, {}});
+  // The paper's one half by default. It carries the solve's unconverged smooth error from step to
+  // step: a deep tank then does not settle (2D, 80 rows by 80 columns and 120 rows: the floor
+  // pressure swings by more than rho0 g H between steps), where 0 and 0.25 settle and cost 42%
+  // and 24% more evaluations on dam_break_2d (docs/physics_notes.md, "Warm starts in deep tanks").
+  info.params.push_back({"warm_start", ParamSpec::Kind::number,
+                         "fraction of the previous step's pressure each solve starts from (0: from zero)", Json(0.5), 0,
+                         1, false, {}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<Iisph<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<Iisph<3>>(p, s); };
   return info;

@@ -76,6 +76,37 @@ TEST_P(EverySolver, HydrostaticTankSettles) {
   }
 }
 
+// A tank at rest holds its pressure from step to step, not only on average: the container's force
+// from the fluid along g, step by step over the last half of 1.5 s, varies about the weight by at
+// most 15% (rms). Measured on this 15-row tank: wcsph 0.4%, iisph 5.3%, dfsph 6.2%, pcisph 9.1%,
+// pcisph_splash 10.2%; DFSPH unrelaxed (omega 1, Bender & Koschier's) 19.3%, swinging between
+// 0.45 and 1.79 of the weight (on the 40-row tank between 0.08 and 4; docs/physics_notes.md).
+TEST_P(EverySolver, TankAtRestHoldsItsPressureFromStepToStep) {
+  Json j = base_2d();
+  j["time"].erase("dt_max");
+  j["time"]["end"] = 1.5;
+  set_threads(2);
+  const Json r = run_simulation(prepare_run(scenario_from(j), GetParam(), 2));
+  ASSERT_EQ(r["status"], "ok") << GetParam();
+  const Json& s = r["series"];
+  const size_t n = s["t"].size();
+  const double weight = r["summary"]["fluid_weight"].get<double>();
+  const double t_half = 0.5 * s["t"][n - 1].get<double>();
+  double sum = 0, sq = 0;
+  size_t cnt = 0;
+  for (size_t k = 0; k < n; ++k) {
+    if (s["t"][k].get<double>() < t_half) continue;
+    const double f = -s["wall_force"][k][0][1].get<double>() / weight;
+    sum += f;
+    sq += f * f;
+    ++cnt;
+  }
+  ASSERT_GT(cnt, 50u);
+  const double mean = sum / double(cnt), rms = std::sqrt(std::max(0.0, sq / double(cnt) - mean * mean));
+  EXPECT_NEAR(mean, 1.0, 0.03) << GetParam();
+  EXPECT_LT(rms, 0.15) << GetParam() << ": the force on the floor swings from step to step";
+}
+
 // A lone particle far from the walls has no pressure and falls exactly as symplectic Euler
 // predicts: v_n = -g n dt, y_n = y0 - g dt^2 n (n + 1) / 2.
 TEST_P(EverySolver, LoneParticleFallsBallistically) {
