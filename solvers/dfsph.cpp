@@ -89,13 +89,13 @@ class Dfsph final : public Solver<D> {
       });
       return IterationError{e.sum[0] / double(std::max<Index>(n, 1)), e.max};
     };
-    // Starts a solve: sum = 0, then the warm start's increments: warm_start (default one half)
+    // Starts a solve: sum = 0, then the warm start's increments: warm_start (default a quarter)
     // times the previous sums, at the particles that the solve's v* compresses (Drho/Dt > 0, or
     // rho* > rho0). The increments only push (they are >= 0), so a warm start cannot be taken
     // back within the step: the previous sums in full diverged on a settling tank (47294b4), and
     // halved everywhere left it ringing (largest speed 0.29 m/s after 0.54 s, against 0.12 m/s
-    // like this). What it costs a tank at rest and saves a moving scene, measured at 0 and 0.5:
-    // docs/physics_notes.md ("DFSPH's warm start").
+    // like this). A half (the default before) let a deep tank boil, as IISPH's; what a quarter and
+    // 0 cost the dam break: docs/physics_notes.md ("Warm starts in deep tanks").
     const auto warm_start = [&](const std::vector<Real>& previous, Real scale, bool density) {
       parallel_for(n, [&](Index i) {
         sum[i] = 0;
@@ -210,7 +210,7 @@ SolverInfo dfsph_info() {
   info.params.push_back({"warm_start", ParamSpec::Kind::number,
                          "fraction of the previous step's pressure sums each solve starts from, at the particles it "
                          "compresses (0: from zero)",
-                         Json(0.5), 0, 1, false, {}});
+                         Json(0.25), 0, 1, false, {}});
   // omega < 1: the unrelaxed push-only Jacobi (omega 1, BK17's and SPlisHSPlasH's) overshoots,
   // and as its increments cannot be taken back a tank at rest falls into a two-step cycle (a step
   // of 40-100 iterations that pushes the column up, then steps of 2 that let it fall): the floor

@@ -17,7 +17,7 @@
 // pressure as it acts. With extrapolated walls (common/walls.hpp) the increments' walls carry the
 // increments' extrapolation (linear) and the walls' hydrostatic term is applied once, with the
 // body force, before the density solve.
-// Each solve is warm-started from the previous step's sums (per particle id), halved and only
+// Each solve is warm-started from the previous step's sums (per particle id), a quarter of them, only
 // where this step's v* compresses: the increments are clamped to push only (as SPlisHSPlasH's),
 // so an overshoot cannot be taken back; the papers' full previous sums diverged on a settling
 // tank here. For the same reason the increments are relaxed (omega, 0.7; the papers' 1 left a

@@ -116,12 +116,13 @@ SolverInfo iisph_info() {
   info.params = iteration_params(iisph_iteration);
   info.check_parameters = [](const Json& p) { read_iteration_control(p, iisph_iteration); };
   info.params.push_back({"omega", ParamSpec::Kind::number, "relaxation of the Jacobi update", Json(0.5), 0, 1, true, {}});
-  // The paper's one half by default. It carries the solve's unconverged smooth error from step to
-  // step: a deep tank then does not settle (2D, 80 rows by 80 columns and 120 rows: the floor
-  // pressure swings by more than rho0 g H between steps), where 0 and 0.25 settle and cost 42%
-  // and 24% more evaluations on dam_break_2d (docs/physics_notes.md, "Warm starts in deep tanks").
+  // A quarter by default, not the paper's half: the warm start carries the solve's unconverged
+  // smooth error from step to step, and at a half a deep tank does not settle (2D: 80 rows by 40
+  // and 80 columns, 120 rows by 10: the floor pressure swings by more than rho0 g H between steps),
+  // where a quarter and 0 settle up to 120 rows by 40 and cost 24% and 42% more evaluations on
+  // dam_break_2d (docs/physics_notes.md, "Warm starts in deep tanks").
   info.params.push_back({"warm_start", ParamSpec::Kind::number,
-                         "fraction of the previous step's pressure each solve starts from (0: from zero)", Json(0.5), 0,
+                         "fraction of the previous step's pressure each solve starts from (0: from zero)", Json(0.25), 0,
                          1, false, {}});
   info.make2 = [](const Json& p, const State<2>& s, const Scenario&) { return std::make_unique<Iisph<2>>(p, s); };
   info.make3 = [](const Json& p, const State<3>& s, const Scenario&) { return std::make_unique<Iisph<3>>(p, s); };

@@ -7,7 +7,8 @@
 //   a_ii = -dt^2 D_i / rho_i^2  (pressure_diagonal)                           [ICS+14 eq. 13]
 //   p_i <- max(0, p_i + omega (rho0 - rho_adv_i - (A p)_i) / a_ii)            [ICS+14 eq. 12]
 // The walls enter the source, the product and a_ii with v_b = 0 and the mirrored pressure of
-// every other solver. Warm start p^0 = warm_start p(t - dt), one half by default [ICS+14 sec. 3.3]. An iteration measures
+// every other solver. Warm start p^0 = warm_start p(t - dt) [ICS+14 sec. 3.3], a quarter by
+// default (the paper's half let deep tanks boil; docs/physics_notes.md). An iteration measures
 // the compression that its pressures give, rho_i^l = rho_adv_i + (A p^l)_i, then (unless the
 // stop rule holds) updates p: the pressure integrated is the one whose error was measured.
 // References: [ICS+14] Ihmsen, Cornelis, Solenthaler, Horvath, Teschner 2014, "Implicit
