@@ -94,8 +94,8 @@ class Dfsph final : public Solver<D> {
     // rho* > rho0). The increments only push (they are >= 0), so a warm start cannot be taken
     // back within the step: the previous sums in full diverged on a settling tank (47294b4), and
     // halved everywhere left it ringing (largest speed 0.29 m/s after 0.54 s, against 0.12 m/s
-    // like this). A half (the default before) let a deep tank boil, as IISPH's; what a quarter and
-    // 0 cost the dam break: docs/physics_notes.md ("Warm starts in deep tanks").
+    // like this). At a half a deep tank boils, as under IISPH; what a quarter and 0 cost the dam
+    // break: docs/physics_notes.md ("Warm starts in deep tanks").
     const auto warm_start = [&](const std::vector<Real>& previous, Real scale, bool density) {
       parallel_for(n, [&](Index i) {
         sum[i] = 0;
@@ -211,11 +211,8 @@ SolverInfo dfsph_info() {
                          "fraction of the previous step's pressure sums each solve starts from, at the particles it "
                          "compresses (0: from zero)",
                          Json(0.25), 0, 1, false, {}});
-  // omega < 1: the unrelaxed push-only Jacobi (omega 1, BK17's and SPlisHSPlasH's) overshoots,
-  // and as its increments cannot be taken back a tank at rest falls into a two-step cycle (a step
-  // of 40-100 iterations that pushes the column up, then steps of 2 that let it fall): the floor
-  // pressure swung between 0.1 and 4 times rho0 g H from step to step. Measured (2D and 3D tanks,
-  // 20 to 80 rows, and the dam breaks' cost) in docs/physics_notes.md ("DFSPH's relaxation").
+  // omega < 1: why, and the measurements behind 0.7, in solvers/dfsph.hpp and
+  // docs/physics_notes.md ("DFSPH's relaxation").
   info.params.push_back({"omega", ParamSpec::Kind::number,
                          "relaxation of both solves' Jacobi increments (1: unrelaxed, as Bender & Koschier)", Json(0.7),
                          0, 1, true, {}});

@@ -17,12 +17,12 @@
 // pressure as it acts. With extrapolated walls (common/walls.hpp) the increments' walls carry the
 // increments' extrapolation (linear) and the walls' hydrostatic term is applied once, with the
 // body force, before the density solve.
-// Each solve is warm-started from the previous step's sums (per particle id), a quarter of them, only
+// Each solve is warm-started from a quarter of the previous step's sums (per particle id), only
 // where this step's v* compresses: the increments are clamped to push only (as SPlisHSPlasH's),
-// so an overshoot cannot be taken back; the papers' full previous sums diverged on a settling
-// tank here. For the same reason the increments are relaxed (omega, 0.7; the papers' 1 left a
-// tank at rest in a two-step cycle of over-push and fall, docs/physics_notes.md). An iteration measures the error of the
-// current v*, then (unless the stop rule holds) applies its increments.
+// so an overshoot cannot be taken back; the papers' full previous sums diverge on a settling
+// tank. For the same reason the increments are relaxed (omega, 0.7: unrelaxed, a tank at rest
+// cycles between over-push and fall; docs/physics_notes.md). An iteration measures the error of
+// the current v*, then (unless the stop rule holds) applies its increments.
 // References: [BK15] Bender & Koschier 2015, "Divergence-Free Smoothed Particle Hydrodynamics",
 //             SCA; [BK17] Bender & Koschier 2017, "Divergence-Free SPH for Incompressible and
 //             Viscous Fluids", IEEE TVCG 23(3).
