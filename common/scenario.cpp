@@ -304,7 +304,7 @@ Scenario parse_scenario(const Json& doc, const std::string& file) {
     const std::string def = "cubic_spline";
     s.kernel = parse_kernel_type(p->enumeration("kernel", {"cubic_spline", "wendland_c2"}, &def));
     const std::string def_gradient = s.pressure_gradient;
-    s.pressure_gradient = p->enumeration("pressure_gradient", {"standard", "corrected"}, &def_gradient);
+    s.pressure_gradient = p->enumeration("pressure_gradient", {"standard", "corrected", "normalised"}, &def_gradient);
   }
   if (s.gravity.empty()) {
     s.gravity.assign(size_t(D), 0.0);

@@ -85,9 +85,10 @@ struct Scenario {
   std::string boundary_volume = "lattice";  // "lattice" | "akinci", see setup.hpp
   std::string boundary_pressure = "extrapolate";  // "mirror" | "extrapolate", see common/walls.hpp
   std::string boundary_slip = "free_slip";  // "free_slip" | "no_slip": the viscosity acts against the walls or not (sph_passes.hpp)
-  // "standard" | "corrected": the pressure acceleration with the plain kernel gradient, or with
-  // Bonet & Lok 1999's correction matrix (common/sph_passes.hpp, correction_matrices)
-  std::string pressure_gradient = "standard";
+  // "normalised" | "standard" | "corrected": the pressure acceleration's kernel gradient times
+  // the isotropic normalisation d / tr(A_i) (the default), plain, or times Bonet & Lok 1999's
+  // correction matrix (common/sph_passes.hpp: normalisation_factors, correction_matrices)
+  std::string pressure_gradient = "normalised";
   double neighbour_skin = 0.2;  // neighbours.skin: the Verlet skin as a fraction of the support radius (common/state.hpp)
   double rest_density = 1000;
   std::vector<double> gravity;

@@ -236,7 +236,9 @@ State<D> build_state(const Scenario& sc) {
   s.boundary.bodies = Index(obstacles.size() + 1);
   s.wall_pressure = sc.boundary_pressure == "mirror" ? WallPressureMode::mirror : WallPressureMode::extrapolate;
   s.no_slip = sc.boundary_slip == "no_slip";
-  s.corrected_gradient = sc.pressure_gradient == "corrected";
+  s.pressure_gradient = sc.pressure_gradient == "corrected"    ? PressureGradient::corrected
+                        : sc.pressure_gradient == "normalised" ? PressureGradient::normalised
+                                                               : PressureGradient::standard;
   s.skin = Real(sc.neighbour_skin) * s.h;
   s.init_boundary();
   s.update_neighbours();

@@ -51,8 +51,10 @@ struct StepGradients {
   std::vector<Vec<D>> boundary;  // sum_b psi_b gradW_ib at x, per fluid particle
   std::vector<Real> fb;          // dW/dr / r of each fluid-boundary pair at x, parallel to State::fb.indices
   // physics.pressure_gradient = corrected: the correction matrix L_i per fluid particle
-  // (correction_matrices); empty under the standard gradient.
+  // (correction_matrices); = normalised: its isotropic part, the factor l_i per fluid particle
+  // (normalisation_factors). Both empty under the standard gradient; at most one is filled.
   std::vector<Eigen::Matrix<Real, D, D>> L;
+  std::vector<Real> l;
 
   // Whether these are sized for s's current lists (a list rebuild without a new density pass
   // leaves them stale; this catches it whenever the pair count changed).
@@ -131,27 +133,64 @@ inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Re
 // of the probes (metrics.hpp, DualSPHysics' kclimit), not tuned. The implicit solvers'
 // diagonals (pressure_diagonal, PCISPH's delta) keep the standard gradient: they scale the
 // iteration's steps, while its fixed point is set by the corrected force it applies.
-// From the step's gradients and the start-of-step density; one pass.
-template <int D>
-inline void correction_matrices(const State<D>& s, StepGradients<D>& grad) {
+// The normalised gradient (physics.pressure_gradient = normalised) keeps only the isotropic part
+// of L_i: the factor l_i = d / tr(A_i), so that a fluid pair's gradient is gradW_ij times
+// (l_i + l_j) / 2 and a wall pair's times l_i. The pair force stays along x_ij, equal and
+// opposite: linear and angular momentum are conserved, and the pressure force keeps the
+// symmetric form's structure (a scalar field times the standard gradient), where L_i's
+// anisotropic part turns pair forces off the line of centres. What it corrects is the
+// arrangement's isotropic moment error: a tank at rest settles into a near-hexagonal packing
+// whose A is 0.978 I in 2D (cubic spline, h = 2 dx; 1.013 I on the square lattice), so that the
+// standard gradient is 2.2% weak and the fluid holds a pressure that much steeper than
+// hydrostatic. Where the support is incomplete l_i = 1, by the same test on A_i's smallest
+// eigenvalue as L_i. docs/physics_notes.md gives the measurements.
+// A_i from the step's gradients and the start-of-step density, and what to do with it; one pass.
+template <int D, class F>
+inline void for_moment_matrices(const State<D>& s, const StepGradients<D>& grad, F&& f) {
   using Mat = Eigen::Matrix<Real, D, D>;
   SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
-  grad.L.resize(size_t(s.fluid.size()));
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* xb = s.boundary.x.data();
   const Real* rho = s.fluid.rho.data();
   const Real* vol = s.boundary.volume.data();
   const Real* g = grad.ff.data();
   const Real* gfb = grad.fb.data();
-  Mat* L = grad.L.data();
   parallel_for(s.fluid.size(), [&](Index i) {
     Mat A = Mat::Zero();
     for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { A.noalias() -= (s.mass / rho[j] * g[k]) * (xij * xij.transpose()); });
     for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { A.noalias() -= (vol[b] * gfb[k]) * (xib * xib.transpose()); });
     Eigen::SelfAdjointEigenSolver<Mat> eig;
     eig.computeDirect(A, Eigen::EigenvaluesOnly);
-    L[i] = eig.eigenvalues().minCoeff() >= Real(0.5) ? Mat(A.inverse()) : Mat(Mat::Identity());
+    f(i, A, eig.eigenvalues().minCoeff() >= Real(0.5));  // complete: the threshold above
   });
+}
+
+template <int D>
+inline void correction_matrices(const State<D>& s, StepGradients<D>& grad) {
+  using Mat = Eigen::Matrix<Real, D, D>;
+  grad.l.clear();
+  grad.L.resize(size_t(s.fluid.size()));
+  Mat* L = grad.L.data();
+  for_moment_matrices(s, grad, [&](Index i, const Mat& A, bool complete) { L[i] = complete ? Mat(A.inverse()) : Mat(Mat::Identity()); });
+}
+
+template <int D>
+inline void normalisation_factors(const State<D>& s, StepGradients<D>& grad) {
+  using Mat = Eigen::Matrix<Real, D, D>;
+  grad.L.clear();
+  grad.l.resize(size_t(s.fluid.size()));
+  Real* l = grad.l.data();
+  for_moment_matrices(s, grad, [&](Index i, const Mat& A, bool complete) { l[i] = complete ? Real(D) / A.trace() : Real(1); });
+}
+
+// The step's correction for s.pressure_gradient (none, L_i or l_i), after the density pass.
+template <int D>
+inline void gradient_corrections(const State<D>& s, StepGradients<D>& grad) {
+  switch (s.pressure_gradient) {
+    case PressureGradient::corrected: correction_matrices(s, grad); break;
+    case PressureGradient::normalised: normalisation_factors(s, grad); break;
+    case PressureGradient::standard: grad.L.clear(); grad.l.clear(); break;
+  }
 }
 
 template <int D>
@@ -229,7 +268,7 @@ inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, cons
 // equal and opposite (momentum conserved), and the walls' terms L_i (their reaction in
 // wall_force carries the same); the standard gradient's instantiation is the pass without it
 // (a separate instantiation keeps its arithmetic, and so its rounding, as it was).
-template <bool Corrected, int D, class Then>
+template <PressureGradient G, int D, class Then>
 inline void pressure_force_pass(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall,
                                 Vec<D>* a, Then&& then) {
   const Vec<D>* x = s.fluid.x.data();
@@ -239,25 +278,34 @@ inline void pressure_force_pass(const State<D>& s, const StepGradients<D>& grad,
   const Real* gfb = grad.fb.data();
   const Vec<D>* g_b = grad.boundary.data();
   const auto* L = grad.L.data();
+  const Real* l = grad.l.data();
   parallel_for(s.fluid.size(), [&](Index i) {
     const Real pi = pr[i];
     Vec<D> fluid = Vec<D>::Zero();
-    if constexpr (Corrected)  // the pair's mean correction: equal and opposite pair forces
+    if constexpr (G == PressureGradient::corrected)  // the pair's mean correction: equal and opposite pair forces
       for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) {
         fluid += ((pi + pr[j]) * g[k] * Real(0.5)) * ((L[i] + L[j]) * xij);
+      });
+    else if constexpr (G == PressureGradient::normalised)  // the same with the factors l
+      for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) {
+        fluid += ((pi + pr[j]) * g[k] * Real(0.5) * (l[i] + l[j])) * xij;
       });
     else
       for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { fluid += ((pi + pr[j]) * g[k]) * xij; });
     if (pr_wall) {
       Vec<D> wall = Vec<D>::Zero();
       for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { wall += (psi[b] * pr_wall[b] * gfb[k]) * xib; });
-      if constexpr (Corrected)
+      if constexpr (G == PressureGradient::corrected)
         a[i] = -s.mass * fluid - L[i] * (pi * g_b[i] + wall);
+      else if constexpr (G == PressureGradient::normalised)
+        a[i] = -s.mass * fluid - l[i] * (pi * g_b[i] + wall);
       else
         a[i] = -s.mass * fluid - pi * g_b[i] - wall;
     } else {
-      if constexpr (Corrected)
+      if constexpr (G == PressureGradient::corrected)
         a[i] = -s.mass * fluid - L[i] * ((Real(2) * pi) * g_b[i]);
+      else if constexpr (G == PressureGradient::normalised)
+        a[i] = -s.mass * fluid - l[i] * ((Real(2) * pi) * g_b[i]);
       else
         a[i] = -s.mass * fluid - (Real(2) * pi) * g_b[i];
     }
@@ -269,26 +317,30 @@ template <int D, class Then>
 inline void pressure_force(const State<D>& s, const StepGradients<D>& grad, const Real* pr, const Real* pr_wall, Vec<D>* a,
                            Then&& then) {
   SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
-  if (grad.L.empty())
-    pressure_force_pass<false>(s, grad, pr, pr_wall, a, then);
+  if (!grad.L.empty())
+    pressure_force_pass<PressureGradient::corrected>(s, grad, pr, pr_wall, a, then);
+  else if (!grad.l.empty())
+    pressure_force_pass<PressureGradient::normalised>(s, grad, pr, pr_wall, a, then);
   else
-    pressure_force_pass<true>(s, grad, pr, pr_wall, a, then);
+    pressure_force_pass<PressureGradient::standard>(s, grad, pr, pr_wall, a, then);
 }
 
 // The walls' share of the pressure acceleration alone, -sum_b psi_b pr_b gradW_ib, added to a
 // (DFSPH's hydrostatic wall term, which its increments do not carry); times L_i under the
-// corrected gradient.
-template <bool Corrected, int D>
+// corrected gradient, l_i under the normalised one.
+template <PressureGradient G, int D>
 inline void add_wall_pressure_pass(const State<D>& s, const StepGradients<D>& grad, const Real* pr_wall, Vec<D>* a) {
   const Vec<D>* x = s.fluid.x.data();
   const Vec<D>* xb = s.boundary.x.data();
   const Real* psi = s.boundary.psi.data();
   const Real* gfb = grad.fb.data();
   const auto* L = grad.L.data();
+  const Real* l = grad.l.data();
   parallel_for(s.fluid.size(), [&](Index i) {
     Vec<D> wall = Vec<D>::Zero();
     for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { wall += (psi[b] * pr_wall[b] * gfb[k]) * xib; });
-    if constexpr (Corrected) wall = L[i] * wall;
+    if constexpr (G == PressureGradient::corrected) wall = L[i] * wall;
+    if constexpr (G == PressureGradient::normalised) wall = l[i] * wall;
     a[i] -= wall;
   });
 }
@@ -296,10 +348,12 @@ inline void add_wall_pressure_pass(const State<D>& s, const StepGradients<D>& gr
 template <int D>
 inline void add_wall_pressure_acceleration(const State<D>& s, const StepGradients<D>& grad, const Real* pr_wall, Vec<D>* a) {
   SPH_CHECK(grad.fits(s), "the step's gradients are not those of the current neighbour lists");
-  if (grad.L.empty())
-    add_wall_pressure_pass<false>(s, grad, pr_wall, a);
+  if (!grad.L.empty())
+    add_wall_pressure_pass<PressureGradient::corrected>(s, grad, pr_wall, a);
+  else if (!grad.l.empty())
+    add_wall_pressure_pass<PressureGradient::normalised>(s, grad, pr_wall, a);
   else
-    add_wall_pressure_pass<true>(s, grad, pr_wall, a);
+    add_wall_pressure_pass<PressureGradient::standard>(s, grad, pr_wall, a);
 }
 
 // The density rate of a velocity field u at fluid particle i over the step's lists and

@@ -41,6 +41,8 @@ struct BoundaryParticles {
 // How the walls carry pressure in the pressure force (scenario key boundary.pressure; see
 // common/walls.hpp): the fluid particle's own pressure mirrored, or Adami's extrapolation.
 enum class WallPressureMode { mirror, extrapolate };
+// physics.pressure_gradient (common/sph_passes.hpp: correction_matrices, normalisation_factors).
+enum class PressureGradient { standard, corrected, normalised };
 
 template <int D>
 struct State {
@@ -53,7 +55,7 @@ struct State {
   Vec<D> gravity = Vec<D>::Zero();
   WallPressureMode wall_pressure = WallPressureMode::extrapolate;
   bool no_slip = false;    // boundary.slip = no_slip: the viscosity acts between fluid and wall particles (v_b = 0)
-  bool corrected_gradient = false;  // physics.pressure_gradient = corrected (correction_matrices, sph_passes.hpp)
+  PressureGradient pressure_gradient = PressureGradient::standard;  // physics.pressure_gradient
   Box<D> container;
   Index prototype_neighbours = 0;  // neighbours of a particle inside the full rest lattice
   // A particle faster than this has diverged (position_divergence): speed_limit_factor times the

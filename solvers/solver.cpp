@@ -71,10 +71,7 @@ StepResult Solver<D>::step(State<D>& s, const TimeStepRule& rule, StepObserver<D
   r.seconds.neighbour_search = since(t0);
 
   compute_density_and_gradients(s, m_grad);
-  if (s.corrected_gradient)
-    correction_matrices(s, m_grad);
-  else
-    m_grad.L.clear();
+  gradient_corrections(s, m_grad);
   if (s.wall_pressure == WallPressureMode::extrapolate) m_walls.prepare(s);
   r.seconds.non_pressure = since(t0);
 
@@ -176,12 +173,13 @@ std::vector<double> wall_force(const State<D>& s, const StepGradients<D>& grad, 
   const Index* body = s.boundary.body.data();
   const Real* g = grad.fb.data();
   // One sequential pass over the fluid-boundary pairs, in list order: deterministic. Under the
-  // corrected gradient each pair's force on i carries i's L_i (pressure_force), its reaction too.
-  const bool corrected = !grad.L.empty();
+  // corrected gradient each pair's force on i carries i's L_i (pressure_force), under the
+  // normalised one l_i; its reaction too.
+  const bool corrected = !grad.L.empty(), normalised = !grad.l.empty();
   for (Index i = 0; i < s.fluid.size(); ++i)
     for_pairs(s.fb, i, s.fluid.x[i], s.boundary.x.data(), [&](Index k, Index b, const Vec<D>& xib) {
       const double c = double(s.mass) * double(psi[b]) * double(pr[i] + (pr_wall ? pr_wall[b] : pr[i])) * double(g[k]);
-      const Vec<D> dir = corrected ? Vec<D>(grad.L[size_t(i)] * xib) : xib;
+      const Vec<D> dir = corrected ? Vec<D>(grad.L[size_t(i)] * xib) : normalised ? Vec<D>(grad.l[size_t(i)] * xib) : xib;
       double* fb = f.data() + size_t(body[b]) * D;
       for (int d = 0; d < D; ++d) fb[d] += c * double(dir[d]);
     });

@@ -287,16 +287,20 @@ TEST_P(ValidateSolver, DamBreakFrontFollowsMartinMoyce) {
 }
 
 // The hydrostatic tank at 20 rows (spacing 0.025 m, H = 0.5 m), every solver at its defaults
-// (the extrapolated walls, the default step bound), the scenario's own 2 s, time averages over
-// the last fifth (summary.tail). The walls issue's targets: the wall force carries the weight
-// within 1%, the largest speed at the end below 2% of sqrt(g H): asserted. Its floor target
-// (within 1% of rho0 g H) is met here by pcisph and dfsph only (measured: pcisph +1.3%,
-// pcisph_splash +3.6%, iisph +5.2%, dfsph -0.4% on the probe at the middle of the floor; the
-// mirror reads +3 to +5% at 20 rows and +9 to +12% at 40): asserted is the line of seven floor
-// probes across the tank's inner three fifths (x = 0.1 ... 0.4 m, y = 0) within 6%, the open gap
-// is in docs/validation.md.
+// (the extrapolated walls, the normalised pressure gradient, the default step bound), the
+// scenario's own 2 s, time averages over the last fifth (summary.tail). The walls issue's
+// targets, asserted: the floor's pressure (the mean of a line of probes across the tank's inner
+// three fifths) within 1% of rho0 g H, the wall force carries the weight within 1%, the largest
+// speed at the end below 2% of sqrt(g H). Measured at this commit: floor wcsph -0.09%, pcisph
+// +0.38%, pcisph_splash +0.12%, iisph -0.16%, dfsph -0.28% (with the standard gradient +0.9 to
+// +2.6%: docs/physics_notes.md); a probe line at whole spacings samples the first rows'
+// alternation at one phase (iisph -3.8% at x = 0.1, 0.15 ... 0.4).
 TEST_P(ValidateSolver, HydrostaticTankAtRest) {
-  std::vector<std::string> sets = {"spacing=0.025", "measure.probes=[[0.1,0],[0.15,0],[0.2,0],[0.25,0],[0.3,0],[0.35,0],[0.4,0]]"};
+  // The floor line: a probe every half spacing from x = 0.1 to 0.4 m (25), so that the first
+  // rows' alternation along the floor (period 2 dx) is averaged, not sampled at one phase.
+  std::string line = "measure.probes=[";
+  for (int k = 0; k <= 24; ++k) line += (k ? "," : "") + std::string("[") + std::to_string(0.1 + 0.0125 * k) + ",0]";
+  std::vector<std::string> sets = {"spacing=0.025", line + "]"};
   Scenario sc = load_scenario(source_dir + "/scenarios/hydrostatic_2d.json", sets);
   ASSERT_EQ(sc.t_end, 2.0);
   ASSERT_EQ(sc.boundary_pressure, "extrapolate");
@@ -306,10 +310,10 @@ TEST_P(ValidateSolver, HydrostaticTankAtRest) {
   ASSERT_GT(tail["measured_steps"].get<int>(), 50);
   double p = 0;
   for (auto& pj : tail["probe_pressure_mean"]) p += pj.get<double>();
-  p /= 7.0;
+  p /= double(tail["probe_pressure_mean"].size());
   const double rho0 = 1000, g = 9.81, H = 0.5;
   RecordProperty("floor_error", std::to_string(p / (rho0 * g * H) - 1));
-  EXPECT_NEAR(p, rho0 * g * H, 0.06 * rho0 * g * H) << GetParam();
+  EXPECT_NEAR(p, rho0 * g * H, 0.01 * rho0 * g * H) << GetParam();
   // The fluid's force on the container along gravity against its weight.
   const double weight = r["summary"]["fluid_weight"].get<double>();
   const double force = -tail["wall_force_mean"][0][1].get<double>();

@@ -392,7 +392,7 @@ void check_gradient_correction(double jitter) {
   j["physics"] = {{"pressure_gradient", "corrected"}};
   StepGradients<D> grad;
   State<D> s = hydrostatic_state<D>(j, H, grad);
-  ASSERT_TRUE(s.corrected_gradient);
+  ASSERT_EQ(s.pressure_gradient, PressureGradient::corrected);
   correction_matrices(s, grad);
   ASSERT_EQ(grad.L.size(), size_t(s.fluid.size()));
   Vec<D> slope = Vec<D>::Zero();
@@ -468,4 +468,100 @@ TEST(CorrectedGradient, HydrostaticFieldBalancesGravity) {
   }
   EXPECT_GT(floor_row[0], 0.02);
   EXPECT_LT(floor_row[1], 0.6 * floor_row[0]);
+}
+
+// physics.pressure_gradient = normalised (normalisation_factors): l_i = d / tr(A_i), the
+// isotropic part of L_i. On an arrangement whose moment matrix is isotropic (the square and cubic
+// rest lattices: A_i = c I away from walls and the surface) it is L_i, so the discrete gradient
+// of a linear field is exact there; on a jittered arrangement it keeps the pair gradients along
+// x_ij. (Where A_i's smallest eigenvalue is at least 0.5 but its support is cut, as in the top
+// row, l_i exceeds 1/c: 1.3-1.5 there, as L_i's normal component is about 2.)
+template <int D>
+void check_gradient_normalisation() {
+  const double H = 0.3, dx = 0.02;
+  Json j = tank(D, H, dx, "extrapolate");
+  j["physics"] = {{"pressure_gradient", "normalised"}};
+  StepGradients<D> grad;
+  State<D> s = hydrostatic_state<D>(j, H, grad);
+  ASSERT_EQ(s.pressure_gradient, PressureGradient::normalised);
+  gradient_corrections(s, grad);
+  ASSERT_TRUE(grad.L.empty());
+  ASSERT_EQ(grad.l.size(), size_t(s.fluid.size()));
+  Vec<D> slope = Vec<D>::Zero();
+  for (int d = 0; d < D; ++d) slope[d] = Real(0.5 + d);  // f(x) = 1 + slope . x
+  const auto f = [&](const Vec<D>& x) { return 1 + double(slope.dot(x)); };
+  // A_i = c (m / (rho0 dx^d)) I on the lattice (V_j = m / rho0 here), so l_i is its inverse.
+  const double c = gradient_moment<D>(s.kernel, dx) * double(s.mass) / (rho0 * std::pow(dx, D));
+  double worst_normalised = 0, worst_standard = 0;
+  int checked = 0;
+  for (Index i = 0; i < s.fluid.size(); ++i) {
+    const Vec<D>& xi = s.fluid.x[i];
+    bool interior = double(xi[1]) > double(s.h) && double(xi[1]) < H - 1.5 * double(s.h);
+    for (int d = 0; d < D; ++d)
+      if (d != 1) interior = interior && double(xi[d] - s.container.min[d]) > double(s.h) && double(s.container.max[d] - xi[d]) > double(s.h);
+    if (!interior) continue;
+    EXPECT_NEAR(double(grad.l[size_t(i)]), 1.0 / c, 1e-4) << xi.transpose();
+    Vec<D> sum = Vec<D>::Zero();
+    Index k = s.ff.offsets[i];
+    for (Index jn : s.ff.row(i)) {
+      const Vec<D> xij = xi - s.fluid.x[jn];
+      sum += Real(double(s.mass / s.fluid.rho[jn]) * (f(s.fluid.x[jn]) - f(xi))) * grad.ff[size_t(k++)] * xij;
+    }
+    worst_standard = std::max(worst_standard, double((sum - slope).norm() / slope.norm()));
+    worst_normalised = std::max(worst_normalised, double((grad.l[size_t(i)] * sum - slope).norm() / slope.norm()));
+    ++checked;
+  }
+  EXPECT_GT(checked, 20) << "D=" << D;
+  EXPECT_LT(worst_normalised, 1e-4) << "D=" << D;
+  EXPECT_GT(worst_standard, 1e-2) << "D=" << D;  // the lattice's moment error, 1.3% (2D) and 2.0% (3D)
+}
+
+TEST(NormalisedGradient, IsExactForALinearFieldOnAnIsotropicArrangement) {
+  check_gradient_normalisation<2>();
+  check_gradient_normalisation<3>();
+}
+
+// The normalised pressure force is a sum of pair forces along x_ij, equal and opposite: on a
+// jittered tank with an arbitrary pressure field, the fluid pairs' share of the pressure forces
+// has no net force and no net torque (the walls' share is their reaction, wall_force). The
+// corrected gradient's pair forces carry (L_i + L_j) / 2 x_ij, off the line of centres: a torque.
+TEST(NormalisedGradient, PairForcesConserveLinearAndAngularMomentum) {
+  const double H = 0.3, dx = 0.02;
+  double torque[2] = {0, 0}, scale[2] = {0, 0};
+  for (const char* form : {"normalised", "corrected"}) {
+    const int which = std::string(form) == "normalised" ? 0 : 1;
+    Json j = tank(2, H, dx, "extrapolate");
+    j["physics"] = {{"pressure_gradient", form}};
+    j["jitter"] = 0.2;
+    j["seed"] = 11;
+    StepGradients<2> grad;
+    State<2> s = hydrostatic_state<2>(j, H, grad);
+    gradient_corrections(s, grad);
+    std::vector<Real> pr(size_t(s.fluid.size()));
+    for (Index i = 0; i < s.fluid.size(); ++i)  // any field: a hydrostatic part and a bump
+      pr[size_t(i)] = Real((1000 * 9.81 * (H - s.fluid.x[i][1]) + 300 * std::sin(20 * s.fluid.x[i][0])) / (1000.0 * 1000.0));
+    std::vector<Vec<2>> a(size_t(s.fluid.size()));
+    // Walls at pr_b = 0: their share of a_i is then -l_i pr_i sum_b psi_b gradW_ib (L_i ... under
+    // the corrected gradient), taken off below; what remains is the fluid pairs' share.
+    std::vector<Real> pr_wall(size_t(s.boundary.size()), Real(0));
+    pressure_force(s, grad, pr.data(), pr_wall.data(), a.data(), [](Index) {});
+    double F[2] = {0, 0}, T = 0, mag = 0;
+    for (Index i = 0; i < s.fluid.size(); ++i) {
+      Vec<2> wall = pr[size_t(i)] * grad.boundary[size_t(i)];
+      if (which == 0) wall = grad.l[size_t(i)] * wall;
+      else wall = grad.L[size_t(i)] * wall;
+      const Vec<2> fluid = a[size_t(i)] + wall;  // a = -m fluid - walls
+      F[0] += double(fluid[0]);
+      F[1] += double(fluid[1]);
+      T += double(s.fluid.x[i][0]) * double(fluid[1]) - double(s.fluid.x[i][1]) * double(fluid[0]);
+      mag += double(fluid.norm()) * double(s.fluid.x[i].norm());
+    }
+    EXPECT_NEAR(F[0], 0.0, 1e-5 * mag) << form;
+    EXPECT_NEAR(F[1], 0.0, 1e-5 * mag) << form;
+    torque[which] = std::abs(T);
+    scale[which] = mag;
+  }
+  // Measured: 1.2e-9 (normalised, rounding) and 7.8e-5 (corrected) of the scale.
+  EXPECT_LT(torque[0], 1e-7 * scale[0]) << "normalised: pair forces along the line of centres";
+  EXPECT_GT(torque[1], 1e-5 * scale[1]) << "corrected: the anisotropic part turns them (what the check can see)";
 }
