@@ -21,7 +21,10 @@ Two kinds of result are recognised from their `run` block:
 - Hydrostatic tank (no front; the fluid fills the container wall to wall across gravity, at
   rest, no obstacles, pressure probes): the probe pressures averaged over the last fifth of the
   run (t >= 0.8 sim_time) against rho0 |g| (H - y), y the probe's height above the floor and H
-  the initial depth. Reported: the RMS over the probes of the relative error; the bottom error,
+  the initial depth. Probes at one height form one station, their mean (a line of probes along
+  the floor every half spacing averages the first rows' particle-scale pattern, which a point
+  probe samples at one place); every figure below is over the stations, and with one probe per
+  height a station is that probe. Reported: the RMS over the stations of the relative error; the bottom error,
   the lowest probe (the mean of the probes at the lowest height, when a line of them lies on the
   floor) against rho0 |g| (H - y) there: rho0 |g| H for probes on the floor (the tables call it
   the floor when it is at y = 0; the bundled tanks' lowest probe was at the first particle row,
@@ -295,16 +298,28 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
         analytic = rho0 * gn * (H - y)
         out_probes.append({"position": p, "y": y, "p_sim": mean, "p_analytic": analytic,
                            "rel_error": (mean - analytic) / analytic if analytic > 0 else None})
-    wet = [q for q in out_probes if q["rel_error"] is not None]
+    # Probes at one height (a line of them along the floor, say) are one station: their mean. A
+    # point probe samples the particle-scale pattern of the first rows (docs/physics_notes.md); a
+    # line of probes at half-spacing steps averages it, as a pressure panel's face would.
+    by_y = {}
+    for q in out_probes:
+        by_y.setdefault(round(q["y"], 9), []).append(q)
+    stations = []
+    for qs in by_y.values():
+        mean = sum(q["p_sim"] for q in qs) / len(qs)
+        analytic = qs[0]["p_analytic"]
+        stations.append({"y": qs[0]["y"], "probes": len(qs), "p_sim": mean, "p_analytic": analytic,
+                         "rel_error": (mean - analytic) / analytic if analytic > 0 else None})
+    stations.sort(key=lambda q: q["y"])
+    wet = [q for q in stations if q["rel_error"] is not None]
     if not wet:
         raise Skip("every probe lies above the water")
     rms = math.sqrt(sum(q["rel_error"] ** 2 for q in wet) / len(wet))
     k = max(range(len(wet)), key=lambda i: abs(wet[i]["rel_error"]))
     y_low = min(q["y"] for q in wet)
-    low = [q for q in wet if abs(q["y"] - y_low) <= 1e-9]  # a line of probes on the floor: their mean
-    bottom = {"y": y_low, "probes": len(low), "p_sim": sum(q["p_sim"] for q in low) / len(low),
-              "p_analytic": low[0]["p_analytic"], "on_floor": abs(y_low) <= 1e-9}
-    bottom["rel_error"] = (bottom["p_sim"] - bottom["p_analytic"]) / bottom["p_analytic"]
+    low = min(wet, key=lambda q: q["y"])  # the lowest station (a line of probes on the floor: their mean)
+    bottom = {"y": y_low, "probes": low["probes"], "p_sim": low["p_sim"], "p_analytic": low["p_analytic"],
+              "on_floor": abs(y_low) <= 1e-9, "rel_error": low["rel_error"]}
     p_floor = None
     if len({q["y"] for q in wet}) >= 2:
         n = len(wet)
@@ -385,7 +400,7 @@ def hydrostatic_comparison(path, result, last_fraction=LAST_FRACTION):
                 "points_averaged": len(rows), "amplitude_over": amplitude_over,
                 "means_from": "summary.tail" if tail else "series",
                 "steps_averaged": tail["measured_steps"] if tail else len(rows),
-                "probes": out_probes, "rms": rms, "max_abs": abs(wet[k]["rel_error"]), "max_at_y": wet[k]["y"],
+                "probes": out_probes, "stations": stations, "rms": rms, "max_abs": abs(wet[k]["rel_error"]), "max_at_y": wet[k]["y"],
                 "bottom": bottom,
                 "floor": None if p_floor is None else {"p_sim": p_floor, "rel_error": (p_floor - p_H) / p_H},
                 "line_rms": line_rms, "wall_force": wall_force, "v_end": v_end, "v_end_ratio": v_end_ratio,

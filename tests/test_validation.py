@@ -211,6 +211,26 @@ class TestHydrostaticTargets(unittest.TestCase):
         self.assertAlmostEqual(self.compare(hf.tank_result(**dict(base, **misses["line_rms"])))["line_rms"],
                                hf.line_rms([0.0, 0.03, -0.03, 0.03, 0.0]), places=12)
 
+    def test_a_line_of_probes_at_one_height_is_one_station(self):
+        # The floor line reads the first rows' alternation (+-3% from probe to probe) whose mean is
+        # hydrostatic: the floor, the line RMS and the per-height RMS are the stations', so they are
+        # exact; taken probe by probe the line RMS would be 2.3%.
+        floor = [0.03, -0.03, 0.02, -0.02, 0.03, -0.03]
+        errors = floor + [0.0, 0.01, 0.0, 0.0]
+        probe_y = (0.0,) * len(floor) + (0.1, 0.2, 0.3, 0.4)
+        c = self.compare(hf.tank_result(errors, probe_y=probe_y, walls="extrapolate"))
+        self.assertEqual(len(c["probes"]), 10)
+        self.assertEqual([q["probes"] for q in c["stations"]], [6, 1, 1, 1, 1])
+        self.assertEqual(c["bottom"]["probes"], 6)
+        self.assertAlmostEqual(c["bottom"]["rel_error"], 0.0, places=12)
+        self.assertAlmostEqual(c["line_rms"], hf.line_rms([0.0, 0.0, 0.01, 0.0, 0.0]), places=12)
+        self.assertAlmostEqual(c["rms"], math.sqrt(0.01 ** 2 / 5), places=12)
+        self.assertAlmostEqual(c["max_abs"], 0.01, places=12)
+        self.assertAlmostEqual(c["max_at_y"], 0.2, places=12)
+        self.assertIs(c["targets"]["floor"], True)
+        self.assertIs(c["targets"]["line_rms"], True)
+        self.assertGreater(hf.line_rms(errors, probe_y), 0.01)  # probe by probe it would miss
+
     def test_the_amplitude_target_is_wcsph_s_but_shown_for_all(self):
         c = self.compare(hf.tank_result(solver="pcisph", amplitude=0.08))
         self.assertAlmostEqual(c["amplitude"], 0.08, places=12)

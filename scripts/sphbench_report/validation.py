@@ -219,6 +219,12 @@ def target_text(t):
             f"judged for {solvers} only (with its density diffusion), shown for every solver.")
 
 
+def _probe_count(c):
+    """Probes, and the heights they stand at where a line of them shares one (a station)."""
+    n, k = len(c["probes"]), len(c.get("stations") or c["probes"])
+    return f"{n}" if n == k else f"{n} at {k} heights"
+
+
 def hydrostatic_markdown(v):
     """The hydrostatic tank's three tables: the pressure profile, the targets, the wall force."""
     rows = v["hydrostatic"]
@@ -226,8 +232,9 @@ def hydrostatic_markdown(v):
     on_floor = all(r["comparison"]["bottom"]["on_floor"] for r in rows)
     low = "floor" if on_floor else "lowest probe (y, m)"
     lines = [f"Hydrostatic tank: each probe's pressure averaged over the last {frac} of the run against "
-             "ρ0 g (H − y); RMS rel. per probe and largest: the relative error (p − ρ0 g (H − y)) / (ρ0 g (H − y)) over "
-             f"the probes; {low}: the lowest probe (the mean of a line of probes at the lowest height) against "
+             "ρ0 g (H − y), probes at one height taken together (their mean: a line of them along the floor); RMS rel. per "
+             "probe and largest: the relative error (p − ρ0 g (H − y)) / (ρ0 g (H − y)) over the heights; "
+             f"{low}: the lowest probe (the mean of a line of probes at the lowest height) against "
              "ρ0 g (H − y) there" + (" (ρ0 g H: the probe is on the floor)" if on_floor else "") +
              "; line fit at y = 0: the probes' least-squares line extrapolated to the floor against ρ0 g H; "
              "walls: the run's `boundary.pressure`.", "",
@@ -237,11 +244,12 @@ def hydrostatic_markdown(v):
     for r in rows:
         c = r["comparison"]
         fl = c["floor"]["rel_error"] if c["floor"] else None
-        big = max((q for q in c["probes"] if q["rel_error"] is not None), key=lambda q: abs(q["rel_error"]))
+        stations = c.get("stations") or c["probes"]
+        big = max((q for q in stations if q["rel_error"] is not None), key=lambda q: abs(q["rel_error"]))
         b = c["bottom"]
         bottom = _pct(b["rel_error"]) + ("" if on_floor else f" ({b['y']:.4g})")
         lines.append(f"| {md_escape(c['scenario'])} | {md_escape(r['label'])} | {_walls(r)} | {r['resolution']:.0f} | "
-                     f"{len(c['probes'])} | {_rms_pct(c['rms'])} | {_pct(big['rel_error'])} ({c['max_at_y']:.4g}) | "
+                     f"{_probe_count(c)} | {_rms_pct(c['rms'])} | {_pct(big['rel_error'])} ({c['max_at_y']:.4g}) | "
                      f"{bottom} | {_pct(fl)} | `{md_escape(r['cell'].id)}` |")
     n_tail = sum(r["comparison"]["means_from"] == "summary.tail" for r in rows)
     if n_tail == len(rows):
@@ -315,7 +323,8 @@ def validation_csv(v):
                    + [""] * (len(VALIDATION_CSV_HEAD) - 16) + [r["cell"].id])
     for r in v["hydrostatic"]:
         c = r["comparison"]
-        big = max((q for q in c["probes"] if q["rel_error"] is not None), key=lambda q: abs(q["rel_error"]))
+        stations = c.get("stations") or c["probes"]
+        big = max((q for q in stations if q["rel_error"] is not None), key=lambda q: abs(q["rel_error"]))
         wf = c["wall_force"] or {}
         w.writerow(["hydrostatic", c["scenario"], c["solver"], r["label"], r["walls"] or "", c["dimension"],
                     csv_number(r["resolution"]), csv_number(c["spacing"]), c["fluid_particles"], csv_number(c["rms"]),
@@ -375,7 +384,7 @@ def plot_validation_hydrostatic(v, path):
         ax, ax2 = axes[i]
         ax.plot([pH / 1000, 0], [0, H], "k-", linewidth=1, label="ρ0 g (H − y)")
         for r in rs:
-            probes = [q for q in r["comparison"]["probes"] if q["rel_error"] is not None]
+            probes = [q for q in (r["comparison"].get("stations") or r["comparison"]["probes"]) if q["rel_error"] is not None]
             m = MARKERS[res.index(round(r["resolution"], 6)) % len(MARKERS)]
             lab = f"{r['label']}, {r['resolution']:.0f} rows"
             ax.plot([q["p_sim"] / 1000 for q in probes], [q["y"] for q in probes], linestyle="none", marker=m,
