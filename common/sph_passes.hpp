@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "common/input_error.hpp"
@@ -144,6 +145,28 @@ inline void density_pass(const State<D>& s, const Vec<D>* x, const Vec<D>* v, Re
 // standard gradient is 2.2% weak and the fluid holds a pressure that much steeper than
 // hydrostatic. Where the support is incomplete l_i = 1, by the same test on A_i's smallest
 // eigenvalue as L_i. docs/physics_notes.md gives the measurements.
+// Whether a symmetric matrix's smallest eigenvalue is at least `bound`. Gershgorin's discs
+// decide most cases without the eigenvalues: every eigenvalue is at least min_k (A_kk -
+// sum_{l != k} |A_kl|), and the smallest is at most the smallest diagonal entry; only between
+// the two are they computed (Eigen's closed form, whose acos and cos cost more than the pair
+// walk of A_i: 0.6 of DFSPH's 5.6 s on dam_break_splish_3d when taken for every particle).
+template <int D>
+inline bool smallest_eigenvalue_at_least(const Eigen::Matrix<Real, D, D>& A, Real bound) {
+  Real disc = std::numeric_limits<Real>::infinity(), diagonal = disc;
+  for (int k = 0; k < D; ++k) {
+    Real off = 0;
+    for (int l = 0; l < D; ++l)
+      if (l != k) off += std::abs(A(k, l));
+    disc = std::min(disc, A(k, k) - off);
+    diagonal = std::min(diagonal, A(k, k));
+  }
+  if (disc >= bound) return true;
+  if (diagonal < bound) return false;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<Real, D, D>> eig;
+  eig.computeDirect(A, Eigen::EigenvaluesOnly);
+  return eig.eigenvalues().minCoeff() >= bound;
+}
+
 // A_i from the step's gradients and the start-of-step density, and what to do with it; one pass.
 template <int D, class F>
 inline void for_moment_matrices(const State<D>& s, const StepGradients<D>& grad, F&& f) {
@@ -159,9 +182,7 @@ inline void for_moment_matrices(const State<D>& s, const StepGradients<D>& grad,
     Mat A = Mat::Zero();
     for_pairs(s.ff, i, x[i], x, [&](Index k, Index j, const Vec<D>& xij) { A.noalias() -= (s.mass / rho[j] * g[k]) * (xij * xij.transpose()); });
     for_pairs(s.fb, i, x[i], xb, [&](Index k, Index b, const Vec<D>& xib) { A.noalias() -= (vol[b] * gfb[k]) * (xib * xib.transpose()); });
-    Eigen::SelfAdjointEigenSolver<Mat> eig;
-    eig.computeDirect(A, Eigen::EigenvaluesOnly);
-    f(i, A, eig.eigenvalues().minCoeff() >= Real(0.5));  // complete: the threshold above
+    f(i, A, smallest_eigenvalue_at_least(A, Real(0.5)));  // complete: the threshold above
   });
 }
 
