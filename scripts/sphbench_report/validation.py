@@ -122,7 +122,7 @@ def ensemble_markdown(v, source=""):
 
 
 def gradient_markdown(v, source=""):
-    """The corrected against the standard pressure gradient on a tank whose probes include a line
+    """The pressure gradients (normalised, standard, corrected) on a tank whose probes include a line
     along the floor (scenarios/matrices/ablation_pressure_gradient.json): per solver variant, rows
     and gradient, the floor line's mean error and its range along the floor, the RMS error of the
     probes above the floor (over rho0 g H), the wall force over the weight and the largest speed
@@ -130,9 +130,11 @@ def gradient_markdown(v, source=""):
     rows = [r for r in v["hydrostatic"] if r["comparison"]["bottom"]["probes"] >= 3]
     if not rows:
         return ""
-    lines = ["## The corrected pressure gradient", "",
-             (source + " " if source else "") + "`physics.pressure_gradient`: `standard` (the default) or `corrected` "
-             "(Bonet & Lok 1999's matrix, the pair's mean on fluid pairs; docs/physics_notes.md). Means over the last "
+    lines = ["## The pressure gradient", "",
+             (source + " " if source else "") + "`physics.pressure_gradient`: `normalised` (the default: each pair's "
+             "gradient times the mean of d / tr(A_i), the isotropic part of Bonet & Lok 1999's matrix, so that pair "
+             "forces stay on the line of centres), `standard` (DESIGN.md's) or `corrected` (Bonet & Lok's matrix, the "
+             "pair's mean on fluid pairs); docs/physics_notes.md. Means over the last "
              "fifth: the floor line's error (the mean of its probes against ρ0 g H) and its range along the floor (the "
              "probes' highest minus lowest error: the particle-scale pattern a point probe samples), the RMS error of "
              "the probes above the floor over ρ0 g H, the wall force over the weight, the largest speed at the end "
