@@ -57,18 +57,20 @@ def expected_front(result, shift):
 
 
 def expected_tank(result):
-    """(RMS over the probes, bottom error) of the probe pressures averaged over the last fifth: the
-    program's time average (summary.tail) where the result has it, else the series points'."""
+    """(RMS over the heights, bottom error) of the probe pressures averaged over the last fifth (the
+    program's time average, summary.tail, where the result has it, else the series points'), the
+    probes at one height taken as one, their mean (the bundled tank's floor is a line of probes)."""
     run, series = result["run"], result["series"]
     g, rho0, H = -run["physics"]["gravity"][1], run["physics"]["rest_density"], run["fluid"][0]["max"][1]
     rows = [k for k, t in enumerate(series["t"]) if t >= 0.8 * result["summary"]["sim_time"]]
     tail = result["summary"].get("tail")
-    errs = []
+    at = {}
     for j, p in enumerate(run["measure"]["probes"]):
         mean = (tail["probe_pressure_mean"][j] if tail else
                 sum(series["probe_pressure"][k][j] for k in rows) / len(rows))
-        errs.append(((mean - rho0 * g * (H - p[1])) / (rho0 * g * (H - p[1])), p[1]))
-    bottom = min(errs, key=lambda e: e[1])[0]  # the bundled tank's probes are at distinct heights
+        at.setdefault(p[1], []).append(mean)
+    errs = [((sum(ps) / len(ps) - rho0 * g * (H - y)) / (rho0 * g * (H - y)), y) for y, ps in at.items()]
+    bottom = min(errs, key=lambda e: e[1])[0]
     return math.sqrt(sum(e * e for e, _ in errs) / len(errs)), bottom
 
 
